@@ -1,0 +1,203 @@
+"""``hoist-twin``: the command line (CONTRACT.md). Exit codes: 0 success, 2 bad input (one line
+on stderr naming the field or flag), 1 anything else (a diverged simulation included)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, NoReturn
+
+from twin.errors import BadInput, SimulationDiverged
+
+# Commands that later issues fill in; they are listed so users see where they will live.
+PLANNED = {"table2": "issue #3 (controllers)", "validate": "issue #4 (ODE validation)"}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:   # one line, exit 2 (CONTRACT)
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
+def _scenario_flags(p: argparse.ArgumentParser, *, run: bool = False) -> None:
+    p.add_argument("--scenario", metavar="FILE.toml", help="scenario file (TOML)")
+    p.add_argument("--preset", choices=("lab", "deep-shaft"), help="parameter preset")
+    if run:
+        p.add_argument("--controller", choices=("none", "pid", "afsmc", "afodst"))
+        p.add_argument("--condition", type=int, choices=(1, 2, 3, 4),
+                       help="inject the paper's condition-k faults")
+        p.add_argument("--plant", choices=("mujoco", "ode"))
+        p.add_argument("--duration", type=float, metavar="S", help="run length, s")
+        p.add_argument("--seed", type=int, metavar="N")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="hoist-twin", description="Blair hoist rope-tension digital twin")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="headless closed-loop rollout")
+    _scenario_flags(run, run=True)
+    run.add_argument("--json", metavar="OUT.json", help="summary JSON ('-' = stdout)")
+    run.add_argument("--trace", metavar="OUT.csv", help="per-sample CSV trace")
+    run.add_argument("--record", metavar="OUT.rrd", help="rerun recording")
+    t2 = sub.add_parser("table2", help="the paper's Table 2 on the twin")
+    t2.add_argument("--json")
+    t2.add_argument("--markdown")
+    t2.add_argument("--figures")
+    va = sub.add_parser("validate", help="MJCF vs ODE validation")
+    va.add_argument("--preset", choices=("lab", "deep-shaft"))
+    va.add_argument("--json")
+    mo = sub.add_parser("modes", help="natural frequencies (drum held, brakes on)")
+    _scenario_flags(mo)
+    mo.add_argument("--segments", type=int, metavar="N")
+    mo.add_argument("--json", metavar="OUT.json")
+    pa = sub.add_parser("params", help="resolved parameter set")
+    _scenario_flags(pa)
+    pa.add_argument("--json", metavar="OUT.json")
+    ex = sub.add_parser("export-mjcf", help="standalone MJCF of the compiled plant")
+    _scenario_flags(ex)
+    ex.add_argument("--segments", type=int, metavar="N")
+    ex.add_argument("-o", "--output", metavar="OUT.xml", default="-")
+    be = sub.add_parser("bench", help="closed-loop speed against bare mj_step")
+    be.add_argument("--json", metavar="OUT.json")
+    return ap
+
+
+def _scenario(args: argparse.Namespace):
+    from twin import scenario
+
+    flags: dict[str, Any] = {"preset": args.preset}
+    for name in ("controller", "plant", "duration", "seed", "condition"):
+        if hasattr(args, name):
+            flags[name] = getattr(args, name)
+    return scenario.load(args.scenario).with_flags(**flags)
+
+
+def _params(args: argparse.Namespace):
+    sc = _scenario(args)
+    p = sc.params()
+    segments = getattr(args, "segments", None)
+    if segments is not None:
+        if not 1 <= segments <= 256:
+            raise BadInput("--segments", f"must be between 1 and 256 (got {segments})")
+        p = p.replace(rope_segments=segments)
+    return sc, p
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from twin import outputs
+    from twin.rollout import make_controller, simulate
+
+    sc = _scenario(args)
+    if sc.plant == "ode":
+        raise BadInput("--plant", "'ode' is not available in this version (issue #4)")
+    if args.record:
+        raise BadInput("--record", "rerun recording is not available in this version "
+                                   "(issue #5)")
+    from twin.plant import choose_timestep
+
+    p = sc.params()
+    dt = choose_timestep(p)
+    controller = make_controller(sc.controller, p)
+    condition = sc.condition if sc.condition is not None else (None if sc.faults else 1)
+    meta = {"preset": sc.preset, "controller": sc.controller, "plant": sc.plant,
+            "condition": condition, "seed": sc.seed, "duration_s": sc.duration,
+            "control_period_s": p.control_period_s, "timestep_s": dt}
+    r = simulate(p, controller, sc.fault_list(), sc.duration, sc.seed, meta)
+    summary = outputs.run_summary(r)
+    if args.trace:
+        outputs.write_trace(r, args.trace)
+    if args.json:
+        outputs.write_json(summary, args.json)
+    human = sys.stderr if args.json == "-" else sys.stdout
+    m = summary["metrics"]
+    print(f"{sc.preset} / {sc.controller} / condition {condition}: "
+          f"{summary['samples']} samples, dt {meta['timestep_s']:.3g} s", file=human)
+    print(f"  static tensions  {summary['static_tension_n'][0]:.4f} N, "
+          f"{summary['static_tension_n'][1]:.4f} N", file=human)
+    print(f"  tension diff     rms {m['rms_n']:.4f} N   rss {m['rss_n']:.3f} N   "
+          f"max {m['max_abs_n']:.4f} N", file=human)
+    print(f"  max |dF|/F_avg   {100 * m['max_ratio']:.2f} %  "
+          f"({'within' if m['within_regulation'] else 'OUTSIDE'} the 10 % band)", file=human)
+    print(f"  wall {summary['wall_s']:.2f} s  ({summary['realtime_factor']:.1f}x real time)",
+          file=human)
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    from twin import outputs
+    from twin.params import sources
+
+    _, p = _params(args)
+    values = p.as_dict()
+    if args.json:
+        outputs.write_json(values, args.json)
+        return 0
+    src = sources()
+    width = max(map(len, values))
+    for name, value in values.items():
+        print(f"{name:<{width}}  {value!s:<22}  {src[name]}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from twin import outputs
+    from twin.plant import MujocoPlant
+
+    _, p = _params(args)
+    plant = MujocoPlant.from_params(p)
+    outputs._write_text(args.output, plant.standalone_xml(plant.solve_equilibrium()))
+    return 0
+
+
+def cmd_modes(args: argparse.Namespace) -> int:
+    from twin import outputs
+    from twin.modes import natural_frequencies_hz
+
+    sc, p = _params(args)
+    f = natural_frequencies_hz(p)
+    out = {"preset": sc.preset, "segments": p.rope_segments,
+           "frequencies_hz": [float(x) for x in f]}
+    if args.json:
+        outputs.write_json(out, args.json)
+    if args.json != "-":
+        print(f"{sc.preset}, {p.rope_segments} segment(s), drum held, brakes on:")
+        for i, x in enumerate(f[:12], 1):
+            print(f"  mode {i:2d}  {x:10.4f} Hz")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from twin import outputs
+    from twin.bench import run_benchmarks
+
+    res = run_benchmarks(print_fn=print)
+    if args.json:
+        outputs.write_json(res, args.json)
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
+            "modes": cmd_modes, "bench": cmd_bench}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command in PLANNED:
+            print(f"hoist-twin {args.command}: not implemented yet ({PLANNED[args.command]})",
+                  file=sys.stderr)
+            return 1
+        return COMMANDS[args.command](args)
+    except BadInput as e:
+        print(f"hoist-twin {args.command}: {e}", file=sys.stderr)
+        return 2
+    except SimulationDiverged as e:
+        print(f"hoist-twin {args.command}: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:      # e.g. piped into `head`
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""EMA faults (SPEC Sec. 4) and their per-sample schedule.
+
+Kinds, on either actuator, active for ``start <= t < stop``:
+
+* ``efficiency``  f_af2 = -z_mulf i_q: torque per unit current becomes (1 - z_mulf); the
+  measured current is unchanged (the deviation is inside the drive). magnitude in [0, 1].
+* ``resistance``  f_af1 = z_addf sin(5 pi (t - start)), N m, opposing positive rotation.
+* ``transmission`` f_af3 = 1 - magnitude, magnitude in [0, 1); the nut is re-based when the
+  fault switches so the EMA force is continuous.
+* ``stuck``       the holding brake engages on that rotor (magnitude ignored).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from twin.errors import BadInput
+
+KINDS = ("efficiency", "resistance", "transmission", "stuck")
+ACTUATORS = ("left", "right")
+PAPER_WINDOWS = ((2.5, 4.0), (8.2, 10.1))          # SPEC Sec. 4, paper Sec. 4
+CONDITIONS = {1: None, 2: (0.1, 0.3), 3: (0.1, 0.6), 4: (0.1, 1.0)}   # (z_addf, z_mulf)
+
+
+@dataclass(frozen=True)
+class Fault:
+    actuator: str
+    kind: str
+    magnitude: float
+    start: float
+    stop: float
+
+    def validate(self, duration: float, key: str = "faults") -> None:
+        if self.actuator not in ACTUATORS:
+            raise BadInput(f"{key}.actuator", f"must be one of {', '.join(ACTUATORS)} "
+                                              f"(got {self.actuator!r})")
+        if self.kind not in KINDS:
+            raise BadInput(f"{key}.kind", f"must be one of {', '.join(KINDS)} "
+                                          f"(got {self.kind!r})")
+        m = self.magnitude
+        if not math.isfinite(m):
+            raise BadInput(f"{key}.magnitude", f"must be finite (got {m!r})")
+        if self.kind == "efficiency" and not 0.0 <= m <= 1.0:
+            raise BadInput(f"{key}.magnitude", f"efficiency loss z_mulf must be in [0, 1] "
+                                               f"(got {m!r})")
+        if self.kind == "transmission" and not 0.0 <= m < 1.0:
+            raise BadInput(f"{key}.magnitude", f"transmission loss must be in [0, 1) "
+                                               f"(got {m!r})")
+        if not (math.isfinite(self.start) and math.isfinite(self.stop)):
+            raise BadInput(f"{key}.start", "start and stop must be finite")
+        if self.stop <= self.start:
+            raise BadInput(f"{key}.stop", f"must be > start (got start {self.start!r}, "
+                                          f"stop {self.stop!r})")
+        if self.start < 0.0 or self.stop > duration:
+            raise BadInput(f"{key}.start" if self.start < 0 else f"{key}.stop",
+                           f"window [{self.start:g}, {self.stop:g}] s lies outside the run "
+                           f"[0, {duration:g}] s")
+
+
+def condition_faults(condition: int, duration: float | None = None) -> list[Fault]:
+    """The paper's condition k (1 = no faults) on the right EMA, in both fault windows; with
+    ``duration``, windows are cut to the run (a shorter run sees the faults that fit)."""
+    if condition not in CONDITIONS:
+        raise BadInput("--condition", f"must be 1, 2, 3 or 4 (got {condition!r})")
+    spec = CONDITIONS[condition]
+    if spec is None:
+        return []
+    z_addf, z_mulf = spec
+    out = []
+    for start, stop in PAPER_WINDOWS:
+        if duration is not None:
+            if start >= duration:
+                continue
+            stop = min(stop, duration)
+        out.append(Fault("right", "efficiency", z_mulf, start, stop))
+        out.append(Fault("right", "resistance", z_addf, start, stop))
+    return out
+
+
+@dataclass
+class FaultSchedule:
+    """Per-sample fault state, arrays (n_samples, 2): left, right."""
+
+    efficiency: np.ndarray      # torque factor 1 - z_mulf
+    resistance: np.ndarray      # f_af1, N m
+    transmission: np.ndarray    # f_af3
+    stuck: np.ndarray           # bool
+
+    @classmethod
+    def build(cls, faults: list[Fault], times: np.ndarray) -> FaultSchedule:
+        n = len(times)
+        eff, res = np.ones((n, 2)), np.zeros((n, 2))
+        trans, stuck = np.ones((n, 2)), np.zeros((n, 2), dtype=bool)
+        for f in faults:
+            i = ACTUATORS.index(f.actuator)
+            on = (times >= f.start) & (times < f.stop)
+            if f.kind == "efficiency":
+                eff[on, i] *= 1.0 - f.magnitude
+            elif f.kind == "resistance":
+                res[on, i] += f.magnitude * np.sin(5 * np.pi * (times[on] - f.start))
+            elif f.kind == "transmission":
+                trans[on, i] *= 1.0 - f.magnitude
+            else:
+                stuck[on, i] = True
+        return cls(eff, res, trans, stuck)
+
+    @property
+    def any_transmission(self) -> bool:
+        return bool((self.transmission != 1.0).any())
+
+    def injected(self) -> np.ndarray:
+        """A scalar per side for plots: the lost torque fraction plus |f_af1| (ground truth)."""
+        return (1.0 - self.efficiency) + np.abs(self.resistance) + \
+            (1.0 - self.transmission) + self.stuck

@@ -1,0 +1,275 @@
+"""The one parameter set from which both the MJCF twin and the analytic ODE are built.
+
+Every field carries its SI unit in its name and, in its metadata, a one-line source or reason
+(``P`` = the paper, Chen et al. 2022 Sec. 4; ``D`` = derived from the paper's data; ``A`` =
+assumed, with the reason). Two presets: ``lab`` (the authors' xPC rig) and ``deep-shaft``
+(a full-scale Blair hoist). ``hoist-twin params`` prints the resolved set.
+
+Sign conventions (SPEC Sec. 2-3): carriage displacement ``d_s`` and rope-end displacement
+``d_cn`` are positive up; rope stretches are positive in tension; side 1 = left, 2 = right.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from twin.errors import BadInput
+
+
+def _f(default: float, source: str, *, low: float | None = 0.0, strict: bool = True,
+       high: float | None = None) -> Any:
+    """A float field with its source and admissible range (``low < x`` if strict)."""
+    return field(default=default, metadata={"source": source, "low": low, "strict": strict,
+                                            "high": high})
+
+
+def _i(default: int, source: str, *, low: int = 0, high: int | None = None) -> Any:
+    return field(default=default, metadata={"source": source, "low": low, "strict": False,
+                                            "high": high, "int": True})
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Resolved plant parameters, SI units. Defaults are the ``lab`` preset."""
+
+    # --- environment and discretization -------------------------------------------------
+    gravity_m_s2: float = _f(9.81, "standard gravity")
+    rope_segments: int = _i(1, "A: N tendon segments per vertical span (the catenary gets "
+                               "the same segment length); N = 1 is exactly SPEC Sec. 2",
+                            low=1, high=256)
+    timestep_s: float = _f(0.0, "A: physics step; 0 = choose from the highest segment "
+                                "frequency (omega_max dt <= 0.5)", strict=False)
+    control_period_s: float = _f(1e-3, "P: the xPC target samples at 1 kHz")
+
+    # --- rope -----------------------------------------------------------------------------
+    rope_linear_density_kg_m: float = _f(0.004, "P: rho_wr = 0.004 kg/m")
+    rope_ea_n: float = _f(2e6, "P: EA = 2e6 N")
+    rope_damping_time_s: float = _f(2e-5, "A: Kelvin-Voigt c = tau EA/l; ~1-2 % damping of the "
+                                          "rig's 1-2 krad/s rope modes (wire-rope hysteresis)",
+                                    strict=False)
+    vertical_rope_length_m: float = _f(2.5, "A: lab headgear height above the skip at t = 0")
+    catenary_length_m: float = _f(1.5, "A: drum-to-sheave span of a bench rig")
+    catenary_angle_deg: float = _f(45.0, "P: theta_qx = 45 deg", high=90.0)
+
+    # --- drum and winding disturbance ----------------------------------------------------
+    drum_radius_m: float = _f(0.1, "A: bench-rig drum, 200 mm diameter")
+    drum_radius_mismatch: float = _f(1e-4, "A: eps_r, a 10 um groove-radius difference",
+                                     low=-0.1, strict=False, high=0.1)
+    drum_inertia_kg_m2: float = _f(1.0, "A: drum shell plus hoist motor reflected through its "
+                                        "gearbox")
+    drum_servo_bandwidth_hz: float = _f(20.0, "A: stiff hoist speed servo (PD, zeta 0.7)")
+    crossover_bump_m: float = _f(2e-5, "A: per-revolution rope-crossover length bump "
+                                       "(peak-to-peak), phase-shifted between grooves",
+                                 strict=False)
+    winding_noise_m: float = _f(5e-6, "A: rms of the seeded band-limited winding length noise",
+                                strict=False)
+    winding_noise_low_hz: float = _f(0.5, "A: lower edge of the winding noise band")
+    winding_noise_high_hz: float = _f(5.0, "A: upper edge of the winding noise band")
+    hoist_start_s: float = _f(0.5, "A: the drum starts after a short rest", strict=False)
+    hoist_distance_m: float = _f(1.0, "A: skip travel of one lab run", strict=False)
+    hoist_speed_m_s: float = _f(0.1, "A: lab cruise speed")
+    hoist_accel_m_s2: float = _f(0.1, "A: lab acceleration and deceleration")
+
+    # --- headgear sheave, carriage, EMA ----------------------------------------------------
+    sheave_radius_m: float = _f(0.03, "P: r_s = 0.03 m")
+    sheave_inertia_kg_m2: float = _f(0.005, "P: J_s = 0.005 kg m^2")
+    carriage_mass_kg: float = _f(2.0, "A: m_s, sheave + bearing block + slider of the rig")
+    ema_stiffness_n_m: float = _f(2e6, "A: k_ema, small ball screw + support bearings")
+    ema_damping_n_s_m: float = _f(200.0, "A: ~5 % structural damping of the carriage mode",
+                                  strict=False)
+    motor_inertia_kg_m2: float = _f(4e-5, "A: J_hs, 400 W servo rotor (~2.6e-5) + gearbox input")
+    motor_damping_n_m_s_rad: float = _f(1e-3, "A: B_hs, motor + gearbox viscous drag",
+                                        strict=False)
+    motor_pole_pairs: int = _i(4, "P: p = 4", low=1)
+    motor_flux_wb: float = _f(0.32, "P: psi_f = 0.32 Wb")
+    motor_inductance_h: float = _f(2.8e-3, "P: L_d = L_q = 2.8 mH (enters only via the lag)")
+    current_loop_time_s: float = _f(5e-4, "A: first-order current-loop lag, ~300 Hz bandwidth "
+                                          "with L = 2.8 mH")
+    current_limit_a: float = _f(3.0, "A: i_max, peak current of a 400 W servo drive")
+    gearbox_ratio: float = _f(0.1, "P: gearbox 1:10 (output/input speed)")
+    screw_lead_m_rad: float = _f(5e-3 / (2 * math.pi), "A: z_bc, 5 mm ball-screw lead per rev")
+    brake_damping_n_m_s_rad: float = _f(1e5, "A: holding brake modelled as a viscous lock; "
+                                             "creep = torque/this")
+
+    # --- rope end, tension link, skip -----------------------------------------------------
+    attachment_mass_kg: float = _f(0.5, "A: m_cn, rope clamp + S-type load cell + shackles")
+    link_stiffness_n_m: float = _f(1e6, "A: k_cn, S-type 50 kg load cell + shackle")
+    link_damping_n_s_m: float = _f(70.0, "A: ~5 % damping of the attachment mode",
+                                   strict=False)
+    skip_mass_kg: float = _f(3.62, "D: 2 x 17.76 N / g; mean tension 0.927 N / 5.22 % "
+                                   "(paper Sec. 4)")
+    skip_inertia_kg_m2: float = _f(0.039, "A: J_k of a 0.2 m x 0.3 m box of mass m_k")
+    rope_spacing_m: float = _f(0.2, "A: b, lateral distance of the two rope attachments")
+    guide_stiffness_n_m_rad: float = _f(500.0, "A: k_g, rubber-tyred guide rollers "
+                                              "(2 k_roll (h/2)^2)", strict=False)
+    guide_damping_n_m_s_rad: float = _f(1.0, "A: c_g, ~10 % damping of the roll mode",
+                                        strict=False)
+    guide_friction_n: float = _f(0.0, "A: Coulomb guide friction (off on the rig: rollers)",
+                                 strict=False)
+    guide_viscous_n_s_m: float = _f(2.0, "A: viscous guide drag", strict=False)
+    load_offset_m: float = _f(0.0, "A: e_k, lateral load offset toward the right rope",
+                              low=None)
+
+    # --- sensors --------------------------------------------------------------------------
+    tension_noise_n: float = _f(0.0, "A: rms load-cell noise (off by default)", strict=False)
+    encoder_counts_per_rev: int = _i(0, "A: encoder quantization, 0 = ideal")
+
+    # ------------------------------------------------------------------------------------
+    @property
+    def sin_qx(self) -> float:
+        return math.sin(math.radians(self.catenary_angle_deg))
+
+    @property
+    def torque_constant_n_m_a(self) -> float:
+        """1.5 p psi_f: q-axis current to torque (SPEC Sec. 4)."""
+        return 1.5 * self.motor_pole_pairs * self.motor_flux_wb
+
+    @property
+    def transmission_m_rad(self) -> float:
+        """z_bc z_gb: nut travel per motor radian."""
+        return self.screw_lead_m_rad * self.gearbox_ratio
+
+    @property
+    def drum_radii_m(self) -> tuple[float, float]:
+        return (self.drum_radius_m, self.drum_radius_m * (1.0 + self.drum_radius_mismatch))
+
+    @property
+    def conveyance_weight_n(self) -> float:
+        return self.skip_mass_kg * self.gravity_m_s2
+
+    def replace(self, **changes: Any) -> PlantParams:
+        return resolve_overrides(self, changes, prefix="")
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+DEEP_SHAFT = PlantParams(
+    rope_segments=16,
+    timestep_s=0.0,
+    rope_linear_density_kg_m=7.5,        # issue: a 45 mm rope weighs ~7-8 kg/m
+    rope_ea_n=8.7e7,                     # 45 mm rope: metallic area ~8.7e-4 m^2, E ~100 GPa
+    rope_damping_time_s=2e-3,            # ~1 % at the 5-10 rad/s rope modes of a 1.5 km rope
+    vertical_rope_length_m=1500.0,       # issue: rope length 1000-2000 m
+    catenary_length_m=75.0,              # headframe ~55 m high, winder house ~50 m away
+    catenary_angle_deg=45.0,
+    drum_radius_m=3.55,                  # South Deep: 7.1 m drums
+    drum_radius_mismatch=2e-4,           # 0.7 mm radius difference from uneven groove wear
+    drum_inertia_kg_m2=1.0e6,            # ~80 t shell at 3.55 m plus reflected motors
+    drum_servo_bandwidth_hz=2.0,         # winder speed loop
+    crossover_bump_m=5e-3,               # rope-diameter-scale crossover bump
+    winding_noise_m=1e-3,
+    winding_noise_low_hz=0.05,
+    winding_noise_high_hz=1.0,
+    hoist_start_s=0.5,
+    hoist_distance_m=1400.0,             # full trip over a 1.5 km rope
+    hoist_speed_m_s=18.0,                # issue: drum winders reach ~18 m/s
+    hoist_accel_m_s2=1.0,                # typical winder acceleration
+    sheave_radius_m=2.85,                # D/d ~ 125 for a 45 mm rope
+    sheave_inertia_kg_m2=6.0e4,          # ~15 t sheave, 0.5 m r^2 scaled for a spoked wheel
+    carriage_mass_kg=25000.0,            # sheave + bearings + carriage
+    ema_stiffness_n_m=2e8,               # heavy screw jack + frame
+    ema_damping_n_s_m=2.2e5,             # ~5 % of the carriage mode
+    motor_inertia_kg_m2=0.05,            # 30 kW class PMSM
+    motor_damping_n_m_s_rad=0.05,
+    motor_pole_pairs=4,
+    motor_flux_wb=1.0,
+    motor_inductance_h=5e-3,
+    current_loop_time_s=1e-3,
+    current_limit_a=80.0,
+    gearbox_ratio=0.02,                  # 1:50 planetary
+    screw_lead_m_rad=0.02 / (2 * math.pi),
+    brake_damping_n_m_s_rad=1e6,
+    attachment_mass_kg=500.0,            # cappel + suspension gear + load pin
+    link_stiffness_n_m=1e8,              # suspension gear
+    link_damping_n_s_m=2.2e4,            # ~5 % of the attachment mode
+    skip_mass_kg=25000.0,                # skip + payload; rope mass 2 x 11 t is comparable
+    skip_inertia_kg_m2=4.8e5,            # 2 m x 15 m skip body of 25 t
+    rope_spacing_m=0.6,
+    guide_stiffness_n_m_rad=3.6e7,       # rollers k ~5e5 N/m at +-6 m
+    guide_damping_n_m_s_rad=3e5,
+    guide_friction_n=0.0,
+    guide_viscous_n_s_m=2e3,
+    load_offset_m=0.0,
+)
+
+PRESETS: dict[str, PlantParams] = {"lab": PlantParams(), "deep-shaft": DEEP_SHAFT}
+
+FIELDS = {f.name: f for f in dataclasses.fields(PlantParams)}
+
+
+def preset(name: str) -> PlantParams:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise BadInput("preset", f"unknown preset {name!r} (choose from "
+                                 f"{', '.join(PRESETS)})") from None
+
+
+def _check_value(name: str, value: Any, key: str) -> Any:
+    meta = FIELDS[name].metadata
+    if meta.get("int"):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise BadInput(key, f"must be an integer (got {value!r})")
+    else:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise BadInput(key, f"must be a number (got {value!r})")
+        value = float(value)
+        if not math.isfinite(value):
+            raise BadInput(key, f"must be finite (got {value!r})")
+    low, high = meta.get("low"), meta.get("high")
+    if low is not None:
+        if meta.get("strict") and not value > low:
+            raise BadInput(key, f"must be > {low:g} (got {value!r})")
+        if not meta.get("strict") and not value >= low:
+            raise BadInput(key, f"must be >= {low:g} (got {value!r})")
+    if high is not None and not value <= high:
+        raise BadInput(key, f"must be <= {high:g} (got {value!r})")
+    return value
+
+
+def resolve_overrides(base: PlantParams, overrides: dict[str, Any],
+                      prefix: str = "plant_overrides.") -> PlantParams:
+    """Apply ``overrides`` (names as in ``params``), validating each; BadInput names the key."""
+    clean: dict[str, Any] = {}
+    for name, value in overrides.items():
+        key = f"{prefix}{name}"
+        if name not in FIELDS:
+            raise BadInput(key, "unknown parameter (see `hoist-twin params`)")
+        clean[name] = _check_value(name, value, key)
+    params = dataclasses.replace(base, **clean)
+    validate(params, prefix)
+    return params
+
+
+def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
+    """Cross-field checks that a single range cannot express."""
+    if p.winding_noise_high_hz <= p.winding_noise_low_hz:
+        raise BadInput(f"{prefix}winding_noise_high_hz", "must exceed winding_noise_low_hz")
+    ratio = p.control_period_s / p.timestep_s if p.timestep_s > 0 else 1.0
+    if p.timestep_s > 0 and abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise BadInput(f"{prefix}timestep_s", f"control_period_s = {p.control_period_s:g} s "
+                                              f"is not a whole multiple of {p.timestep_s:g} s")
+    if p.timestep_s > p.control_period_s:
+        raise BadInput(f"{prefix}timestep_s", "must not exceed control_period_s")
+    if p.hoist_distance_m >= p.vertical_rope_length_m:
+        raise BadInput(f"{prefix}hoist_distance_m", "must be shorter than "
+                                                    "vertical_rope_length_m")
+
+
+def sources() -> dict[str, str]:
+    return {name: f.metadata["source"] for name, f in FIELDS.items()}
+
+
+def params_markdown(p: PlantParams | None = None) -> str:
+    """The parameter table (name, lab, deep-shaft, source) for models/README.md."""
+    lab, deep = PRESETS["lab"], PRESETS["deep-shaft"]
+    rows = ["| name | lab | deep-shaft | source / reason |", "|---|---|---|---|"]
+    for name, f in FIELDS.items():
+        src = f.metadata["source"].replace("|", "/")
+        rows.append(f"| `{name}` | {getattr(lab, name):.6g} | {getattr(deep, name):.6g} | "
+                    f"{src} |")
+    return "\n".join(rows) + "\n"

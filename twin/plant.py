@@ -1,0 +1,290 @@
+"""The MuJoCo plant: compiled model, name-based accessors, time step, static equilibrium and the
+run-time updates (rope lengths, winding disturbance, faults). ``twin/`` is the only place that
+imports ``mujoco``; nothing else indexes ``qpos``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from controllers.base import Measurements
+from twin.errors import BadInput
+from twin.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
+from twin.params import PlantParams
+
+ACCURACY_OMEGA_DT = 0.5     # default dt: highest mode sampled >= 12.6 times per period (~1 %)
+STABILITY_OMEGA_DT = 1.9    # semi-implicit Euler is stable for omega dt < 2; keep a 5 % margin
+SENSORS_PER_SIDE = 8        # order as written by mjcf.build_xml
+
+
+def _id(m: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    i = mujoco.mj_name2id(m, kind, name)
+    if i < 0:
+        raise KeyError(f"no {kind.name} named {name!r} in the model")
+    return i
+
+
+def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """(K, M) of the compiled model about qpos = 0 at rest.
+
+    K = -d(qfrc_smooth)/dq by central differences (exact here: every force is linear in q)."""
+    d = mujoco.MjData(m)
+    saved = m.dof_frictionloss.copy()
+    m.dof_frictionloss[:] = 0.0
+    try:
+        mujoco.mj_forward(m, d)
+        mass = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, mass)
+        k = np.zeros((m.nv, m.nv))
+        h = 1e-7
+        for j in range(m.nv):
+            d.qpos[:] = 0.0
+            d.qpos[j] = h
+            mujoco.mj_forward(m, d)
+            fp = d.qfrc_smooth.copy()
+            d.qpos[j] = -h
+            mujoco.mj_forward(m, d)
+            k[:, j] = -(fp - d.qfrc_smooth) / (2 * h)
+    finally:
+        m.dof_frictionloss[:] = saved
+    return 0.5 * (k + k.T), mass
+
+
+def highest_frequency_rad_s(p: PlantParams) -> float:
+    """omega_max of the undamped model (drum and rotors free), from K v = w^2 M v, at the
+    shortest vertical rope of the run (the end of the hoist), where segments are stiffest."""
+    shortest = dataclasses.replace(
+        p, vertical_rope_length_m=p.vertical_rope_length_m - p.hoist_distance_m)
+    m = mujoco.MjModel.from_xml_string(build_xml(shortest, 1e-4))
+    k, mass = stiffness_and_mass(m)
+    w2 = scipy.linalg.eigh(k, mass, eigvals_only=True)
+    return math.sqrt(max(w2.max(), 0.0))
+
+
+def choose_timestep(p: PlantParams, field: str = "plant_overrides.timestep_s") -> float:
+    """The physics step: the user's (refused if unstable) or the largest T_s/n with
+    omega_max dt <= ACCURACY_OMEGA_DT. MuJoCo's implicit integrators are explicit in stiffness,
+    so the rope's highest segment frequency sets the limit."""
+    w = highest_frequency_rad_s(p)
+    ts = p.control_period_s
+    auto = ts / max(1, math.ceil(w * ts / ACCURACY_OMEGA_DT))
+    if p.timestep_s <= 0:
+        return auto
+    if w * p.timestep_s >= STABILITY_OMEGA_DT:
+        raise BadInput(field, f"{p.timestep_s:g} s is unstable: the highest segment mode "
+                              f"({w / (2 * math.pi):.0f} Hz) needs dt < "
+                              f"{STABILITY_OMEGA_DT / w:.3g} s (default {auto:.3g} s)")
+    return p.timestep_s
+
+
+@dataclass
+class Equilibrium:
+    qpos: np.ndarray
+    current_a: np.ndarray          # q-axis current holding each rotor, A
+    drum_torque_n_m: float         # drum servo holding torque
+    tension_n: np.ndarray
+
+
+class MujocoPlant:
+    """The compiled twin and its accessors. Build with :meth:`from_params`."""
+
+    def __init__(self, p: PlantParams, timestep_s: float, opts: BuildOptions = FREE):
+        self.p = p
+        self.opts = opts
+        self.xml = build_xml(p, timestep_s, opts)
+        self.model = m = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(m)
+        self.dt = timestep_s
+        T = mujoco.mjtObj
+        n = p.rope_segments
+        self._n = n
+        self.vert_stretch = np.array([_id(m, T.mjOBJ_TENDON, f"{s}_vertical_segment{k}")
+                                      for s in SIDES for k in range(n)])
+        self.vert_mass = np.array([_id(m, T.mjOBJ_TENDON, f"{s}_vertical_segment{k}_mass")
+                                   for s in SIDES for k in range(n)])
+        self.vert_weight = np.array([_id(m, T.mjOBJ_ACTUATOR, f"{s}_vertical_rope_weight")
+                                     for s in SIDES])
+        self.cat_drum_segment = np.array([_id(m, T.mjOBJ_TENDON, f"{s}_catenary_segment0")
+                                          for s in SIDES])
+        self.ema_link = np.array([_id(m, T.mjOBJ_TENDON, f"{s}_ema_link") for s in SIDES])
+        self.sensor0 = m.sensor_adr[_id(m, T.mjOBJ_SENSOR, "left_tension_sensor_stretch")]
+        self.has_rotors = not opts.rotors_held
+        self.has_drum = not opts.drum_held
+        if self.has_rotors:
+            self.motor = np.array([_id(m, T.mjOBJ_ACTUATOR, f"{s}_ema_motor") for s in SIDES])
+            self.fault_torque = np.array([_id(m, T.mjOBJ_ACTUATOR, f"{s}_resistance_fault")
+                                          for s in SIDES])
+            rot = [_id(m, T.mjOBJ_JOINT, f"{s}_rotor_hinge") for s in SIDES]
+            self.rotor_dof = np.array([m.jnt_dofadr[j] for j in rot])
+            self.rotor_qpos = np.array([m.jnt_qposadr[j] for j in rot])
+            self.motor_act = np.array([m.actuator_actadr[a] for a in self.motor])
+            # wrap index of the rotor coefficient in each EMA link (written first)
+            self.ema_rotor_wrap = m.tendon_adr[self.ema_link]
+        if self.has_drum:
+            self.drum_servo = _id(m, T.mjOBJ_ACTUATOR, "drum_servo")
+            self.drum_dof = m.jnt_dofadr[_id(m, T.mjOBJ_JOINT, "drum_hinge")]
+            self.drum_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "drum_hinge")]
+        self.skip_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_slide")]
+        self.roll_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_roll")]
+        self.transmission = np.ones(2)           # f_af3 per side
+        self.ema_springlength = np.zeros(2)
+        self.meas = Measurements.zeros()
+        per_side = SENSORS_PER_SIDE if self.has_rotors else SENSORS_PER_SIDE - 2
+        self._sd = self.data.sensordata[self.sensor0:self.sensor0 + 2 * per_side]
+        self._sd = self._sd.reshape(2, per_side)
+
+    @classmethod
+    def from_params(cls, p: PlantParams, opts: BuildOptions = FREE) -> MujocoPlant:
+        return cls(p, choose_timestep(p), opts)
+
+    # ---------------------------------------------------------------- equilibrium
+    def solve_equilibrium(self) -> Equilibrium:
+        """Static equilibrium at t = 0 (drum and rotors held at zero), solved as the linear
+        system K q = f_gravity on the free coordinates; not settled by simulation. Sets the
+        drum servo's holding torque and returns the rotor holding currents."""
+        m, d = self.model, self.data
+        held = []
+        if self.has_drum:
+            held.append(self.drum_dof)
+        if self.has_rotors:
+            held += list(self.rotor_dof)
+        free = np.setdiff1d(np.arange(m.nv), held)
+        saved = m.dof_frictionloss.copy()
+        m.dof_frictionloss[:] = 0.0
+        try:
+            k, _ = stiffness_and_mass(m)
+            d.qpos[:] = 0.0
+            d.qvel[:] = 0.0
+            d.act[:] = 0.0
+            d.ctrl[:] = 0.0
+            for _ in range(2):     # the second pass only polishes round-off
+                mujoco.mj_forward(m, d)
+                f = d.qfrc_smooth[free].copy()
+                d.qpos[free] += np.linalg.solve(k[np.ix_(free, free)], f)
+            mujoco.mj_forward(m, d)
+            resid = d.qfrc_smooth.copy()
+        finally:
+            m.dof_frictionloss[:] = saved
+        drum_torque = 0.0
+        if self.has_drum:
+            drum_torque = -resid[self.drum_dof]
+            m.actuator_biasprm[self.drum_servo, 0] = drum_torque
+        current = np.zeros(2)
+        if self.has_rotors:
+            current = -resid[self.rotor_dof] / self.p.torque_constant_n_m_a
+        mujoco.mj_forward(m, d)
+        return Equilibrium(d.qpos.copy(), current, drum_torque, self.tension().copy())
+
+    def reset(self, eq: Equilibrium, hold_current: bool) -> None:
+        """Put the data at the equilibrium; rotors held by current (or by brakes)."""
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = eq.qpos
+        if self.has_rotors and hold_current:
+            d.act[self.motor_act] = eq.current_a
+            d.ctrl[self.motor] = eq.current_a
+        mujoco.mj_forward(self.model, d)
+
+    def standalone_xml(self, eq: Equilibrium) -> str:
+        """MJCF of the compiled plant with the equilibrium as keyframe ``static`` (rotors held
+        by current) and the drum servo's holding torque: it steps in plain MuJoCo."""
+        ctrl = np.zeros(self.model.nu)
+        act = np.zeros(self.model.na)
+        if self.has_rotors:
+            ctrl[self.motor] = eq.current_a
+            act[self.motor_act] = eq.current_a
+        key = Keyframe("static", tuple(eq.qpos), tuple(act), tuple(ctrl), eq.drum_torque_n_m)
+        return build_xml(self.p, self.dt, self.opts, key)
+
+    # ---------------------------------------------------------------- accessors
+    def tension(self) -> np.ndarray:
+        """Rope tensions at the links (load cells), N: k_cn stretch + c_cn rate."""
+        sd = self._sd
+        return self.p.link_stiffness_n_m * sd[:, 0] + self.p.link_damping_n_s_m * sd[:, 1]
+
+    def measure(self) -> Measurements:
+        """Fill the (reused) measurement record from the sensors; see controllers.base."""
+        sd, p, ms = self._sd, self.p, self.meas
+        np.multiply(p.link_stiffness_n_m, sd[:, 0], out=ms.tension_n)
+        ms.tension_n += p.link_damping_n_s_m * sd[:, 1]
+        np.subtract(sd[:, 2], self.ema_springlength, out=ms.ema_force_n)
+        ms.ema_force_n *= p.ema_stiffness_n_m
+        ms.ema_force_n += p.ema_damping_n_s_m * sd[:, 3]
+        ms.motor_angle_rad[:] = sd[:, 4]
+        ms.motor_speed_rad_s[:] = sd[:, 5]
+        ms.carriage_position_m[:] = sd[:, 6]
+        ms.carriage_velocity_m_s[:] = sd[:, 7]
+        ms.current_a[:] = self.data.act[self.motor_act]
+        return ms
+
+    def skip_position(self) -> float:
+        return float(self.data.qpos[self.skip_qpos])
+
+    def skip_roll(self) -> float:
+        return float(self.data.qpos[self.roll_qpos])
+
+    def drum_angle(self) -> float:
+        return float(self.data.qpos[self.drum_qpos]) if self.has_drum else 0.0
+
+    def motor_torque(self) -> np.ndarray:
+        """Electromagnetic torque produced at the rotor, N m (after efficiency faults)."""
+        m, d = self.model, self.data
+        return (m.actuator_gainprm[self.motor, 0] * d.act[self.motor_act] *
+                m.actuator_gear[self.motor, 0])
+
+    # ---------------------------------------------------------------- run-time updates
+    def set_vertical_lengths(self, l_v: np.ndarray) -> None:
+        """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow
+        (quasi-static length change; the d(M)/dt terms of the varying mass are neglected)."""
+        m, p, n = self.model, self.p, self._n
+        l_seg = np.repeat(l_v / n, n)
+        k = p.rope_ea_n / l_seg
+        m.tendon_stiffness[self.vert_stretch] = k
+        m.tendon_damping[self.vert_stretch] = p.rope_damping_time_s * k
+        m.tendon_armature[self.vert_stretch] = p.rope_linear_density_kg_m * l_seg / 12
+        m.tendon_armature[self.vert_mass] = p.rope_linear_density_kg_m * l_seg
+        m.actuator_biasprm[self.vert_weight, 0] = (p.rope_linear_density_kg_m *
+                                                   p.gravity_m_s2 * l_v / n)
+
+    def set_winding_offsets(self, delta: np.ndarray) -> None:
+        """Extra rope length wound onto each drum groove (2,), m (crossovers, irregularity)."""
+        self.model.tendon_lengthspring[self.cat_drum_segment, :] = -delta[:, None]
+
+    def set_drum_reference(self, theta: float, omega: float) -> None:
+        kp = self.model.actuator_gainprm[self.drum_servo, 0]
+        kv = -self.model.actuator_biasprm[self.drum_servo, 2]
+        self.data.ctrl[self.drum_servo] = theta + kv / kp * omega
+
+    def set_currents(self, i_cmd: np.ndarray) -> None:
+        self.data.ctrl[self.motor] = i_cmd
+
+    def set_efficiency(self, factor: np.ndarray) -> None:
+        """Torque produced per unit q-axis current, 1 - z_mulf (f_af2 = -z_mulf i_q)."""
+        self.model.actuator_gainprm[self.motor, 0] = factor
+
+    def set_resistance(self, torque: np.ndarray) -> None:
+        """Movement-resistance fault torque f_af1 (2,), N m, opposing positive rotation."""
+        self.data.ctrl[self.fault_torque] = -torque
+
+    def set_brakes(self, on: np.ndarray) -> None:
+        self.model.dof_damping[self.rotor_dof] = (self.p.motor_damping_n_m_s_rad +
+                                                  on * self.p.brake_damping_n_m_s_rad)
+
+    def set_transmission(self, f_af3: np.ndarray) -> None:
+        """Transmission coefficient f_af3 (2,). The nut offset is re-based at each change so
+        the EMA force is continuous when the fault switches on or off."""
+        changed = f_af3 != self.transmission
+        if not changed.any():
+            return
+        z = self.p.transmission_m_rad
+        theta = self.data.qpos[self.rotor_qpos]
+        self.ema_springlength += np.where(changed, (f_af3 - self.transmission) * z * theta, 0)
+        self.transmission = f_af3.copy()
+        self.model.wrap_prm[self.ema_rotor_wrap] = f_af3 * z
+        self.model.tendon_lengthspring[self.ema_link, :] = self.ema_springlength[:, None]

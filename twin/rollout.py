@@ -1,0 +1,227 @@
+"""The sampled closed loop: the one place where "controller, then ctrl, then physics steps"
+happens. The controller runs inside MuJoCo's control callback at the 1 kHz sample instants and
+its currents are held (ZOH) over the physics steps in between."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from controllers import CONTROLLERS
+from controllers.base import Controller, DesignModel, Measurements
+from twin.errors import BadInput, SimulationDiverged
+from twin.faults import Fault, FaultSchedule
+from twin.metrics import tension_metrics
+from twin.mjcf import SIDES
+from twin.params import PlantParams
+from twin.plant import MujocoPlant
+from twin.profile import DrumSchedule
+
+CHECK_EVERY_S = 0.1          # divergence check of the full state, simulated seconds
+BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
+
+
+def design_model(p: PlantParams) -> DesignModel:
+    """The nominal numbers a controller is designed with, from the plant parameter set."""
+    return DesignModel(
+        torque_constant_n_m_a=p.torque_constant_n_m_a,
+        motor_inertia_kg_m2=p.motor_inertia_kg_m2,
+        motor_damping_n_m_s_rad=p.motor_damping_n_m_s_rad,
+        transmission_m_rad=p.transmission_m_rad,
+        ema_stiffness_n_m=p.ema_stiffness_n_m,
+        sin_qx=p.sin_qx,
+        current_limit_a=p.current_limit_a,
+        sample_period_s=p.control_period_s)
+
+
+def make_controller(name: str, p: PlantParams) -> Controller:
+    if name not in CONTROLLERS:
+        raise BadInput("controller", f"{name!r} is not available in this version "
+                                     f"(available: {', '.join(CONTROLLERS)})")
+    return CONTROLLERS[name](design_model(p))
+
+
+@contextlib.contextmanager
+def control_callback(fn: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Iterator[None]:
+    """Install ``fn`` in MuJoCo's one global control slot and always remove it."""
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(fn)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_control(previous)
+
+
+@dataclass
+class Rollout:
+    """One run: per-sample records (index 0 = left, 1 = right) and its metadata."""
+
+    time_s: np.ndarray
+    tension_n: np.ndarray
+    current_cmd_a: np.ndarray
+    current_a: np.ndarray
+    carriage_m: np.ndarray
+    motor_speed_rad_s: np.ndarray
+    ema_force_n: np.ndarray
+    fault_injected: np.ndarray
+    skip_roll_rad: np.ndarray
+    skip_position_m: np.ndarray
+    drum_angle_rad: np.ndarray
+    motor_torque_n_m: np.ndarray      # electromagnetic torque actually produced
+    telemetry: dict[str, np.ndarray]
+    static_tension_n: np.ndarray
+    meta: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+    samples_done: int = 0
+
+    @property
+    def samples(self) -> int:
+        return len(self.time_s)
+
+    def metrics(self) -> dict[str, float | bool]:
+        return tension_metrics(self.tension_n[: self.samples_done])
+
+
+def _empty(n: int, static: np.ndarray, telemetry_keys: dict[str, int]) -> Rollout:
+    z2 = lambda: np.zeros((n, 2))  # noqa: E731
+    tel = {k: np.full((n, w) if w > 1 else n, np.nan) for k, w in telemetry_keys.items()}
+    return Rollout(np.zeros(n), z2(), z2(), z2(), z2(), z2(), z2(), z2(), np.zeros(n),
+                   np.zeros(n), np.zeros(n), z2(), tel, static)
+
+
+class SampledLoop:
+    """The mjcb_control callback: at each sample instant, update the drum reference, rope
+    lengths, winding disturbance and faults, read the sensors, run the controller, and hold
+    its currents until the next sample."""
+
+    def __init__(self, plant: MujocoPlant, controller: Controller, drum: DrumSchedule,
+                 faults: FaultSchedule, rec: Rollout, rng: np.random.Generator):
+        p = plant.p
+        self.plant, self.controller, self.drum, self.faults, self.rec = (
+            plant, controller, drum, faults, rec)
+        self.period = p.control_period_s
+        self.n = len(rec.time_s)
+        self.k = 0
+        self.next_t = -0.5 * plant.dt
+        self.rng = rng
+        self.noise = p.tension_noise_n
+        self.quantum = 2 * math.pi / p.encoder_counts_per_rev if p.encoder_counts_per_rev else 0
+        moving = np.ones(self.n, dtype=bool)
+        moving[1:] = np.any(np.diff(drum.vertical_length, axis=0) != 0, axis=1) | \
+            np.any(np.diff(drum.winding_offset, axis=0) != 0, axis=1)
+        self.moving = moving
+        changed = np.ones(self.n, dtype=bool)
+        changed[1:] = (np.any(np.diff(faults.efficiency, axis=0) != 0, axis=1) |
+                       np.any(np.diff(faults.stuck, axis=0), axis=1))
+        self.fault_changed = changed
+        self.resistance_on = np.any(faults.resistance != 0, axis=1)
+        self.resistance_on[1:] |= self.resistance_on[:-1]       # write the zero after a window
+        self.brakes = controller.brakes_on
+        self.limit = BLOWUP_FACTOR * max(float(np.abs(rec.static_tension_n).max()), 1.0)
+
+    def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        if d.time < self.next_t or self.k >= self.n:
+            return
+        k = self.k
+        t = k * self.period
+        plant, drum, faults, rec = self.plant, self.drum, self.faults, self.rec
+        plant.set_drum_reference(drum.theta_ref[k], drum.omega_ref[k])
+        if self.moving[k]:
+            plant.set_vertical_lengths(drum.vertical_length[k])
+            plant.set_winding_offsets(drum.winding_offset[k])
+        if self.fault_changed[k]:
+            plant.set_efficiency(faults.efficiency[k])
+            plant.set_brakes(faults.stuck[k] | self.brakes)
+        if self.resistance_on[k]:
+            plant.set_resistance(faults.resistance[k])
+        if faults.any_transmission:
+            plant.set_transmission(faults.transmission[k])
+        y = plant.measure()
+        if not (abs(y.tension_n[0]) < self.limit and abs(y.tension_n[1]) < self.limit):
+            bad = 0 if not abs(y.tension_n[0]) < self.limit else 1
+            raise SimulationDiverged(t, f"{SIDES[bad]} rope tension (N)",
+                                     float(y.tension_n[bad]))
+        if self.noise or self.quantum:
+            y = self._corrupt(y)
+        u = self.controller.step(t, y)
+        plant.set_currents(u)
+        rec.time_s[k] = t
+        rec.tension_n[k] = y.tension_n
+        rec.current_cmd_a[k] = u
+        rec.current_a[k] = y.current_a
+        rec.carriage_m[k] = y.carriage_position_m
+        rec.motor_speed_rad_s[k] = y.motor_speed_rad_s
+        rec.ema_force_n[k] = y.ema_force_n
+        rec.skip_roll_rad[k] = plant.skip_roll()
+        rec.skip_position_m[k] = plant.skip_position()
+        rec.drum_angle_rad[k] = plant.drum_angle()
+        rec.motor_torque_n_m[k] = plant.motor_torque()
+        for key, value in self.controller.telemetry.items():
+            rec.telemetry[key][k] = value
+        self.k = k + 1
+        rec.samples_done = self.k
+        self.next_t = self.k * self.period - 0.5 * plant.dt
+
+    def _corrupt(self, y: Measurements) -> Measurements:
+        y = y.copy()
+        if self.noise:
+            y.tension_n += self.noise * self.rng.standard_normal(2)
+        if self.quantum:
+            y.motor_angle_rad = np.round(y.motor_angle_rad / self.quantum) * self.quantum
+        return y
+
+
+def _check_state(plant: MujocoPlant) -> None:
+    m, d = plant.model, plant.data
+    if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not np.all(np.isfinite(d.qacc)):
+        bad = int(np.argmax(~np.isfinite(d.qacc))) if not np.all(np.isfinite(d.qacc)) else 0
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[bad])
+        raise SimulationDiverged(d.time, f"acceleration of {name}", float(d.qacc[bad]))
+    if not np.all(np.isfinite(d.qpos)):
+        bad = int(np.argmax(~np.isfinite(d.qpos)))
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(np.searchsorted(
+            m.jnt_qposadr, bad, side="right") - 1))
+        raise SimulationDiverged(d.time, f"position of {name}", float(d.qpos[bad]))
+
+
+def simulate(p: PlantParams, controller: Controller, faults: list[Fault], duration_s: float,
+             seed: int = 0, meta: dict | None = None,
+             telemetry_keys: dict[str, int] | None = None) -> Rollout:
+    """Run the MuJoCo twin for ``duration_s`` with ``controller`` sampled at 1 kHz.
+
+    Starts at the solved static equilibrium. The same inputs and seed give identical results."""
+    plant = MujocoPlant.from_params(p)
+    eq = plant.solve_equilibrium()
+    plant.reset(eq, hold_current=not controller.brakes_on)
+    n = int(round(duration_s / p.control_period_s))
+    times = np.arange(n) * p.control_period_s
+    winding_rng, sensor_rng = (np.random.default_rng(s)
+                               for s in np.random.SeedSequence(seed).spawn(2))
+    drum = DrumSchedule.build(p, times, winding_rng)
+    schedule = FaultSchedule.build(faults, times)
+    controller.reset()
+    rec = _empty(n, eq.tension_n, telemetry_keys or getattr(controller, "telemetry_keys", {}))
+    rec.fault_injected[:] = schedule.injected()
+    rec.meta = dict(meta or {})
+    loop = SampledLoop(plant, controller, drum, schedule, rec, sensor_rng)
+    sps = int(round(p.control_period_s / plant.dt))
+    total = n * sps
+    chunk = max(sps, int(round(CHECK_EVERY_S / plant.dt)))
+    t0 = time.perf_counter()
+    try:
+        with control_callback(loop):
+            done = 0
+            while done < total:
+                steps = min(chunk, total - done)
+                mujoco.mj_step(plant.model, plant.data, nstep=steps)
+                done += steps
+                _check_state(plant)
+    finally:
+        rec.wall_s = time.perf_counter() - t0
+    return rec
