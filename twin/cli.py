@@ -10,7 +10,7 @@ from typing import Any, NoReturn
 from twin.errors import BadInput, SimulationDiverged
 
 # Commands that later issues fill in; they are listed so users see where they will live.
-PLANNED = {"table2": "issue #3 (controllers)", "validate": "issue #4 (ODE validation)"}
+PLANNED = {"table2": "issue #3 (controllers)"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -87,11 +87,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     from twin.rollout import make_controller, simulate
 
     sc = _scenario(args)
-    if sc.plant == "ode":
-        raise BadInput("--plant", "'ode' is not available in this version (issue #4)")
-    if args.record:
-        raise BadInput("--record", "rerun recording is not available in this version "
-                                   "(issue #5)")
     from twin.plant import choose_timestep
 
     p = sc.params()
@@ -101,7 +96,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     meta = {"preset": sc.preset, "controller": sc.controller, "plant": sc.plant,
             "condition": condition, "seed": sc.seed, "duration_s": sc.duration,
             "control_period_s": p.control_period_s, "timestep_s": dt}
-    r = simulate(p, controller, sc.fault_list(), sc.duration, sc.seed, meta)
+    if sc.plant == "ode":
+        from twin.ode import simulate_ode as run_plant
+    else:
+        run_plant = simulate
+    try:
+        r = run_plant(p, controller, sc.fault_list(), sc.duration, sc.seed, meta)
+    except SimulationDiverged as e:
+        if args.record and e.rollout is not None:
+            from twin.recording import write_recording
+            write_recording(e.rollout, args.record, p, error=str(e))
+        raise
+    if args.record:
+        from twin.recording import write_recording
+        write_recording(r, args.record, p)
     summary = outputs.run_summary(r)
     if args.trace:
         outputs.write_trace(r, args.trace)
@@ -165,6 +173,16 @@ def cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_validate(args: argparse.Namespace) -> int:
+    from twin import outputs
+    from twin.validate import run_validation
+
+    res = run_validation(args.preset or "lab", print_fn=print)
+    if args.json:
+        outputs.write_json(res, args.json)
+    return 0 if all(c["passed"] for c in res["cases"]) else 1
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from twin import outputs
     from twin.bench import run_benchmarks
@@ -176,7 +194,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
-            "modes": cmd_modes, "bench": cmd_bench}
+            "modes": cmd_modes, "bench": cmd_bench, "validate": cmd_validate}
 
 
 def main(argv: list[str] | None = None) -> int:

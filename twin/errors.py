@@ -19,3 +19,4 @@ class SimulationDiverged(RuntimeError):
         self.time_s = time_s
         self.quantity = quantity
         self.value = value
+        self.rollout = None      # set by the rollout: the samples recorded before the failure

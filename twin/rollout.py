@@ -24,6 +24,7 @@ from twin.plant import MujocoPlant
 from twin.profile import DrumSchedule
 
 CHECK_EVERY_S = 0.1          # divergence check of the full state, simulated seconds
+FRAME_EVERY = 20             # store the full qpos every 20 samples (50 Hz) for 3D review
 BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
 
 
@@ -74,6 +75,8 @@ class Rollout:
     skip_position_m: np.ndarray
     drum_angle_rad: np.ndarray
     motor_torque_n_m: np.ndarray      # electromagnetic torque actually produced
+    vertical_length_m: np.ndarray     # (n, 2) l_v(i) used at each sample
+    frame_qpos: np.ndarray            # (n // FRAME_EVERY + 1, nq) MuJoCo qpos at frame samples
     telemetry: dict[str, np.ndarray]
     static_tension_n: np.ndarray
     meta: dict = field(default_factory=dict)
@@ -88,11 +91,21 @@ class Rollout:
         return tension_metrics(self.tension_n[: self.samples_done])
 
 
-def _empty(n: int, static: np.ndarray, telemetry_keys: dict[str, int]) -> Rollout:
+    @property
+    def frame_samples(self) -> np.ndarray:
+        """Sample indices of the stored ``frame_qpos`` rows that were reached."""
+        k = np.arange(len(self.frame_qpos)) * FRAME_EVERY
+        return k[k < self.samples_done]
+
+
+def empty_rollout(n: int, nq: int, static: np.ndarray,
+                  telemetry_keys: dict[str, int]) -> Rollout:
+    """A record for ``n`` samples (NaN telemetry until written)."""
     z2 = lambda: np.zeros((n, 2))  # noqa: E731
     tel = {k: np.full((n, w) if w > 1 else n, np.nan) for k, w in telemetry_keys.items()}
     return Rollout(np.zeros(n), z2(), z2(), z2(), z2(), z2(), z2(), z2(), np.zeros(n),
-                   np.zeros(n), np.zeros(n), z2(), tel, static)
+                   np.zeros(n), np.zeros(n), z2(), z2(),
+                   np.zeros((n // FRAME_EVERY + 1, nq)), tel, static)
 
 
 class SampledLoop:
@@ -162,6 +175,8 @@ class SampledLoop:
         rec.skip_position_m[k] = plant.skip_position()
         rec.drum_angle_rad[k] = plant.drum_angle()
         rec.motor_torque_n_m[k] = plant.motor_torque()
+        if k % FRAME_EVERY == 0:
+            rec.frame_qpos[k // FRAME_EVERY] = d.qpos
         for key, value in self.controller.telemetry.items():
             rec.telemetry[key][k] = value
         self.k = k + 1
@@ -206,8 +221,10 @@ def simulate(p: PlantParams, controller: Controller, faults: list[Fault], durati
     drum = DrumSchedule.build(p, times, winding_rng)
     schedule = FaultSchedule.build(faults, times)
     controller.reset()
-    rec = _empty(n, eq.tension_n, telemetry_keys or getattr(controller, "telemetry_keys", {}))
+    rec = empty_rollout(n, plant.model.nq, eq.tension_n,
+                        telemetry_keys or getattr(controller, "telemetry_keys", {}))
     rec.fault_injected[:] = schedule.injected()
+    rec.vertical_length_m[:] = drum.vertical_length
     rec.meta = dict(meta or {})
     loop = SampledLoop(plant, controller, drum, schedule, rec, sensor_rng)
     sps = int(round(p.control_period_s / plant.dt))
@@ -222,6 +239,9 @@ def simulate(p: PlantParams, controller: Controller, faults: list[Fault], durati
                 mujoco.mj_step(plant.model, plant.data, nstep=steps)
                 done += steps
                 _check_state(plant)
+    except SimulationDiverged as e:
+        e.rollout = rec          # what ran, for a partial recording
+        raise
     finally:
         rec.wall_s = time.perf_counter() - t0
     return rec
