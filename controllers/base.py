@@ -29,7 +29,12 @@ class Measurements:
 
     @classmethod
     def zeros(cls) -> Measurements:
-        return cls(*(np.zeros(2) for _ in fields(cls)))
+        return cls.view(np.zeros((len(fields(cls)), 2)))
+
+    @classmethod
+    def view(cls, rows: np.ndarray) -> Measurements:
+        """Fields as views of the rows of one (7, 2) array, in field order (fast refills)."""
+        return cls(*rows)
 
     def copy(self) -> Measurements:
         return Measurements(*(getattr(self, f.name).copy() for f in fields(self)))

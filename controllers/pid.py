@@ -43,24 +43,31 @@ class PidControl:
 
     def reset(self) -> None:
         self.int_tension = 0.0
-        self.prev_error = None
+        self.prev_error: float | None = None
         self.d_filt = 0.0
-        self.int_speed = np.zeros(2)
+        self.int_speed = [0.0, 0.0]
+        self._out = np.zeros(2)
 
     def step(self, t: float, y: Measurements) -> np.ndarray:
+        # Scalar floats: at two channels, numpy's per-call overhead would dominate.
         g, m, ts = self.g, self.m, self.m.sample_period_s
-        e = (y.tension_n[0] - y.tension_n[1]) - g.f_ref_n
+        e = float(y.tension_n[0] - y.tension_n[1]) - g.f_ref_n
         de = 0.0 if self.prev_error is None else (e - self.prev_error) / ts
         self.prev_error = e
-        a = ts / (g.derivative_filter_s + ts)
-        self.d_filt += a * (de - self.d_filt)
+        self.d_filt += ts / (g.derivative_filter_s + ts) * (de - self.d_filt)
         self.int_tension += e * ts
         v = g.kp_tension * e + g.ki_tension * self.int_tension + g.kd_tension * self.d_filt
-        omega_ref = np.array([-v, v])
-        err = omega_ref - y.motor_speed_rad_s
-        i_ff = m.transmission_m_rad * y.ema_force_n / m.torque_constant_n_m_a
-        i_cmd = i_ff + self.kp_speed * err + self.ki_speed * self.int_speed
-        lim = m.current_limit_a
-        sat = np.abs(i_cmd) >= lim
-        self.int_speed += np.where(sat & (np.sign(err) == np.sign(i_cmd)), 0.0, err * ts)
-        return np.clip(i_cmd, -lim, lim)
+        lim, ff = m.current_limit_a, m.transmission_m_rad / m.torque_constant_n_m_a
+        speed, force = y.motor_speed_rad_s.tolist(), y.ema_force_n.tolist()
+        out = self._out
+        for i, omega_ref in enumerate((-v, v)):
+            err = omega_ref - speed[i]
+            i_cmd = ff * force[i] + self.kp_speed * err + self.ki_speed * self.int_speed[i]
+            if abs(i_cmd) >= lim:          # clamp: integrate only toward the unsaturated side
+                i_cmd = lim if i_cmd > 0 else -lim
+                if err * i_cmd < 0:
+                    self.int_speed[i] += err * ts
+            else:
+                self.int_speed[i] += err * ts
+            out[i] = i_cmd
+        return out

@@ -187,74 +187,74 @@
     </body>
   </worldbody>
   <tendon>
-    <fixed name="left_catenary_segment0" stiffness="1160000" damping="2320" springlength="0" armature="46.875"><joint joint="drum_hinge" coef="3.5499999999999998"/><joint joint="left_sheave_hinge" coef="-2.8500000000000001"/><joint joint="left_carriage_slide" coef="0.70710678118654746"/></fixed>
-    <fixed name="left_catenary_segment0_mass" armature="562.5"><joint joint="drum_hinge" coef="1.7749999999999999"/><joint joint="left_sheave_hinge" coef="1.425"/><joint joint="left_carriage_slide" coef="-0.35355339059327373"/></fixed>
     <fixed name="left_vertical_segment0" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_sheave_hinge" coef="2.8500000000000001"/><joint joint="left_carriage_slide" coef="1"/><joint joint="left_vertical_node1_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment0_mass" armature="703.125"><joint joint="left_sheave_hinge" coef="1.425"/><joint joint="left_carriage_slide" coef="0.5"/><joint joint="left_vertical_node1_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment1" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node1_slide" coef="1"/><joint joint="left_vertical_node2_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment1_mass" armature="703.125"><joint joint="left_vertical_node1_slide" coef="0.5"/><joint joint="left_vertical_node2_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment2" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node2_slide" coef="1"/><joint joint="left_vertical_node3_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment2_mass" armature="703.125"><joint joint="left_vertical_node2_slide" coef="0.5"/><joint joint="left_vertical_node3_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment3" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node3_slide" coef="1"/><joint joint="left_vertical_node4_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment3_mass" armature="703.125"><joint joint="left_vertical_node3_slide" coef="0.5"/><joint joint="left_vertical_node4_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment4" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node4_slide" coef="1"/><joint joint="left_vertical_node5_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment4_mass" armature="703.125"><joint joint="left_vertical_node4_slide" coef="0.5"/><joint joint="left_vertical_node5_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment5" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node5_slide" coef="1"/><joint joint="left_vertical_node6_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment5_mass" armature="703.125"><joint joint="left_vertical_node5_slide" coef="0.5"/><joint joint="left_vertical_node6_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment6" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node6_slide" coef="1"/><joint joint="left_vertical_node7_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment6_mass" armature="703.125"><joint joint="left_vertical_node6_slide" coef="0.5"/><joint joint="left_vertical_node7_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment7" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node7_slide" coef="1"/><joint joint="left_vertical_node8_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment7_mass" armature="703.125"><joint joint="left_vertical_node7_slide" coef="0.5"/><joint joint="left_vertical_node8_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment8" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node8_slide" coef="1"/><joint joint="left_vertical_node9_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment8_mass" armature="703.125"><joint joint="left_vertical_node8_slide" coef="0.5"/><joint joint="left_vertical_node9_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment9" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node9_slide" coef="1"/><joint joint="left_vertical_node10_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment9_mass" armature="703.125"><joint joint="left_vertical_node9_slide" coef="0.5"/><joint joint="left_vertical_node10_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment10" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node10_slide" coef="1"/><joint joint="left_vertical_node11_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment10_mass" armature="703.125"><joint joint="left_vertical_node10_slide" coef="0.5"/><joint joint="left_vertical_node11_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment11" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node11_slide" coef="1"/><joint joint="left_vertical_node12_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment11_mass" armature="703.125"><joint joint="left_vertical_node11_slide" coef="0.5"/><joint joint="left_vertical_node12_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment12" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node12_slide" coef="1"/><joint joint="left_vertical_node13_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment12_mass" armature="703.125"><joint joint="left_vertical_node12_slide" coef="0.5"/><joint joint="left_vertical_node13_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment13" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node13_slide" coef="1"/><joint joint="left_vertical_node14_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment13_mass" armature="703.125"><joint joint="left_vertical_node13_slide" coef="0.5"/><joint joint="left_vertical_node14_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment14" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node14_slide" coef="1"/><joint joint="left_vertical_node15_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment14_mass" armature="703.125"><joint joint="left_vertical_node14_slide" coef="0.5"/><joint joint="left_vertical_node15_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment15" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node15_slide" coef="1"/><joint joint="left_rope_end_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment15_mass" armature="703.125"><joint joint="left_vertical_node15_slide" coef="0.5"/><joint joint="left_rope_end_slide" coef="0.5"/></fixed>
-    <fixed name="right_catenary_segment0" stiffness="1160000" damping="2320" springlength="0" armature="46.875"><joint joint="drum_hinge" coef="3.5507099999999996"/><joint joint="right_sheave_hinge" coef="-2.8500000000000001"/><joint joint="right_carriage_slide" coef="0.70710678118654746"/></fixed>
-    <fixed name="right_catenary_segment0_mass" armature="562.5"><joint joint="drum_hinge" coef="1.7753549999999998"/><joint joint="right_sheave_hinge" coef="1.425"/><joint joint="right_carriage_slide" coef="-0.35355339059327373"/></fixed>
     <fixed name="right_vertical_segment0" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_sheave_hinge" coef="2.8500000000000001"/><joint joint="right_carriage_slide" coef="1"/><joint joint="right_vertical_node1_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment0_mass" armature="703.125"><joint joint="right_sheave_hinge" coef="1.425"/><joint joint="right_carriage_slide" coef="0.5"/><joint joint="right_vertical_node1_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment1" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node1_slide" coef="1"/><joint joint="right_vertical_node2_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment1_mass" armature="703.125"><joint joint="right_vertical_node1_slide" coef="0.5"/><joint joint="right_vertical_node2_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment2" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node2_slide" coef="1"/><joint joint="right_vertical_node3_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment2_mass" armature="703.125"><joint joint="right_vertical_node2_slide" coef="0.5"/><joint joint="right_vertical_node3_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment3" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node3_slide" coef="1"/><joint joint="right_vertical_node4_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment3_mass" armature="703.125"><joint joint="right_vertical_node3_slide" coef="0.5"/><joint joint="right_vertical_node4_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment4" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node4_slide" coef="1"/><joint joint="right_vertical_node5_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment4_mass" armature="703.125"><joint joint="right_vertical_node4_slide" coef="0.5"/><joint joint="right_vertical_node5_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment5" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node5_slide" coef="1"/><joint joint="right_vertical_node6_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment5_mass" armature="703.125"><joint joint="right_vertical_node5_slide" coef="0.5"/><joint joint="right_vertical_node6_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment6" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node6_slide" coef="1"/><joint joint="right_vertical_node7_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment6_mass" armature="703.125"><joint joint="right_vertical_node6_slide" coef="0.5"/><joint joint="right_vertical_node7_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment7" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node7_slide" coef="1"/><joint joint="right_vertical_node8_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment7_mass" armature="703.125"><joint joint="right_vertical_node7_slide" coef="0.5"/><joint joint="right_vertical_node8_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment8" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node8_slide" coef="1"/><joint joint="right_vertical_node9_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment8_mass" armature="703.125"><joint joint="right_vertical_node8_slide" coef="0.5"/><joint joint="right_vertical_node9_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment9" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node9_slide" coef="1"/><joint joint="right_vertical_node10_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment9_mass" armature="703.125"><joint joint="right_vertical_node9_slide" coef="0.5"/><joint joint="right_vertical_node10_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment10" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node10_slide" coef="1"/><joint joint="right_vertical_node11_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment10_mass" armature="703.125"><joint joint="right_vertical_node10_slide" coef="0.5"/><joint joint="right_vertical_node11_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment11" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node11_slide" coef="1"/><joint joint="right_vertical_node12_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment11_mass" armature="703.125"><joint joint="right_vertical_node11_slide" coef="0.5"/><joint joint="right_vertical_node12_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment12" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node12_slide" coef="1"/><joint joint="right_vertical_node13_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment12_mass" armature="703.125"><joint joint="right_vertical_node12_slide" coef="0.5"/><joint joint="right_vertical_node13_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment13" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node13_slide" coef="1"/><joint joint="right_vertical_node14_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment13_mass" armature="703.125"><joint joint="right_vertical_node13_slide" coef="0.5"/><joint joint="right_vertical_node14_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment14" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node14_slide" coef="1"/><joint joint="right_vertical_node15_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment14_mass" armature="703.125"><joint joint="right_vertical_node14_slide" coef="0.5"/><joint joint="right_vertical_node15_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment15" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node15_slide" coef="1"/><joint joint="right_rope_end_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment0_mass" armature="703.125"><joint joint="left_sheave_hinge" coef="1.425"/><joint joint="left_carriage_slide" coef="0.5"/><joint joint="left_vertical_node1_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment1_mass" armature="703.125"><joint joint="left_vertical_node1_slide" coef="0.5"/><joint joint="left_vertical_node2_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment2_mass" armature="703.125"><joint joint="left_vertical_node2_slide" coef="0.5"/><joint joint="left_vertical_node3_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment3_mass" armature="703.125"><joint joint="left_vertical_node3_slide" coef="0.5"/><joint joint="left_vertical_node4_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment4_mass" armature="703.125"><joint joint="left_vertical_node4_slide" coef="0.5"/><joint joint="left_vertical_node5_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment5_mass" armature="703.125"><joint joint="left_vertical_node5_slide" coef="0.5"/><joint joint="left_vertical_node6_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment6_mass" armature="703.125"><joint joint="left_vertical_node6_slide" coef="0.5"/><joint joint="left_vertical_node7_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment7_mass" armature="703.125"><joint joint="left_vertical_node7_slide" coef="0.5"/><joint joint="left_vertical_node8_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment8_mass" armature="703.125"><joint joint="left_vertical_node8_slide" coef="0.5"/><joint joint="left_vertical_node9_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment9_mass" armature="703.125"><joint joint="left_vertical_node9_slide" coef="0.5"/><joint joint="left_vertical_node10_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment10_mass" armature="703.125"><joint joint="left_vertical_node10_slide" coef="0.5"/><joint joint="left_vertical_node11_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment11_mass" armature="703.125"><joint joint="left_vertical_node11_slide" coef="0.5"/><joint joint="left_vertical_node12_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment12_mass" armature="703.125"><joint joint="left_vertical_node12_slide" coef="0.5"/><joint joint="left_vertical_node13_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment13_mass" armature="703.125"><joint joint="left_vertical_node13_slide" coef="0.5"/><joint joint="left_vertical_node14_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment14_mass" armature="703.125"><joint joint="left_vertical_node14_slide" coef="0.5"/><joint joint="left_vertical_node15_slide" coef="0.5"/></fixed>
+    <fixed name="left_vertical_segment15_mass" armature="703.125"><joint joint="left_vertical_node15_slide" coef="0.5"/><joint joint="left_rope_end_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment0_mass" armature="703.125"><joint joint="right_sheave_hinge" coef="1.425"/><joint joint="right_carriage_slide" coef="0.5"/><joint joint="right_vertical_node1_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment1_mass" armature="703.125"><joint joint="right_vertical_node1_slide" coef="0.5"/><joint joint="right_vertical_node2_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment2_mass" armature="703.125"><joint joint="right_vertical_node2_slide" coef="0.5"/><joint joint="right_vertical_node3_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment3_mass" armature="703.125"><joint joint="right_vertical_node3_slide" coef="0.5"/><joint joint="right_vertical_node4_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment4_mass" armature="703.125"><joint joint="right_vertical_node4_slide" coef="0.5"/><joint joint="right_vertical_node5_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment5_mass" armature="703.125"><joint joint="right_vertical_node5_slide" coef="0.5"/><joint joint="right_vertical_node6_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment6_mass" armature="703.125"><joint joint="right_vertical_node6_slide" coef="0.5"/><joint joint="right_vertical_node7_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment7_mass" armature="703.125"><joint joint="right_vertical_node7_slide" coef="0.5"/><joint joint="right_vertical_node8_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment8_mass" armature="703.125"><joint joint="right_vertical_node8_slide" coef="0.5"/><joint joint="right_vertical_node9_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment9_mass" armature="703.125"><joint joint="right_vertical_node9_slide" coef="0.5"/><joint joint="right_vertical_node10_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment10_mass" armature="703.125"><joint joint="right_vertical_node10_slide" coef="0.5"/><joint joint="right_vertical_node11_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment11_mass" armature="703.125"><joint joint="right_vertical_node11_slide" coef="0.5"/><joint joint="right_vertical_node12_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment12_mass" armature="703.125"><joint joint="right_vertical_node12_slide" coef="0.5"/><joint joint="right_vertical_node13_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment13_mass" armature="703.125"><joint joint="right_vertical_node13_slide" coef="0.5"/><joint joint="right_vertical_node14_slide" coef="0.5"/></fixed>
+    <fixed name="right_vertical_segment14_mass" armature="703.125"><joint joint="right_vertical_node14_slide" coef="0.5"/><joint joint="right_vertical_node15_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment15_mass" armature="703.125"><joint joint="right_vertical_node15_slide" coef="0.5"/><joint joint="right_rope_end_slide" coef="0.5"/></fixed>
+    <fixed name="left_catenary_segment0" stiffness="1160000" damping="2320" springlength="0" armature="46.875"><joint joint="drum_hinge" coef="3.5499999999999998"/><joint joint="left_sheave_hinge" coef="-2.8500000000000001"/><joint joint="left_carriage_slide" coef="0.70710678118654746"/></fixed>
+    <fixed name="right_catenary_segment0" stiffness="1160000" damping="2320" springlength="0" armature="46.875"><joint joint="drum_hinge" coef="3.5507099999999996"/><joint joint="right_sheave_hinge" coef="-2.8500000000000001"/><joint joint="right_carriage_slide" coef="0.70710678118654746"/></fixed>
+    <fixed name="left_catenary_segment0_mass" armature="562.5"><joint joint="drum_hinge" coef="1.7749999999999999"/><joint joint="left_sheave_hinge" coef="1.425"/><joint joint="left_carriage_slide" coef="-0.35355339059327373"/></fixed>
+    <fixed name="right_catenary_segment0_mass" armature="562.5"><joint joint="drum_hinge" coef="1.7753549999999998"/><joint joint="right_sheave_hinge" coef="1.425"/><joint joint="right_carriage_slide" coef="-0.35355339059327373"/></fixed>
     <fixed name="left_tension_link" stiffness="100000000" damping="22000" springlength="0"><joint joint="left_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="0.29999999999999999"/></fixed>
     <fixed name="left_ema_link" stiffness="200000000" damping="220000" springlength="0"><joint joint="left_rotor_hinge" coef="6.3661977236758148e-05"/><joint joint="left_carriage_slide" coef="-1"/></fixed>
     <fixed name="left_static_weight" ><joint joint="drum_hinge" coef="6925.878902309656"/><joint joint="left_sheave_hinge" coef="5560.2126398824003"/><joint joint="left_carriage_slide" coef="-2759.0625"/><joint joint="left_rope_end_slide" coef="-4905"/></fixed>
@@ -267,12 +267,12 @@
   <actuator>
     <general name="drum_servo" joint="drum_hinge" gainprm="157913670.41742972" biastype="affine" biasprm="1661499.3677142637 -157913670.41742972 -17592918.86010284"/>
     <general name="left_ema_motor" joint="left_rotor_hinge" gear="6" dyntype="filterexact" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
-    <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
-    <general name="left_static_weight" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
-    <general name="left_vertical_rope_weight" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
     <general name="right_ema_motor" joint="right_rotor_hinge" gear="6" dyntype="filterexact" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
+    <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
     <motor name="right_resistance_fault" joint="right_rotor_hinge" gear="1"/>
+    <general name="left_static_weight" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
     <general name="right_static_weight" tendon="right_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
+    <general name="left_vertical_rope_weight" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
     <general name="right_vertical_rope_weight" tendon="right_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
     <general name="skip_load_offset" joint="skip_roll" gainprm="0" biastype="affine" biasprm="-0 0 0"/>
   </actuator>
@@ -295,6 +295,6 @@
     <jointvel name="right_carriage_velocity" joint="right_carriage_slide"/>
   </sensor>
   <keyframe>
-    <key name="static" qpos="0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -3.360389564369362 1.6936366244008994e-19" act="6.9257592477028647 6.9257592477028647" ctrl="0 6.9257592477028647 0 0 0 6.9257592477028647 0 0 0 0"/>
+    <key name="static" qpos="0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -3.360389564369362 1.6936366244008994e-19" act="6.9257592477028647 6.9257592477028647" ctrl="0 6.9257592477028647 6.9257592477028647 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -279,14 +279,21 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
     k_scale = {"catenary": p.catenary_length_m / catenary_segments(p),
                "vertical": p.vertical_rope_length_m / n}
     rho = p.rope_linear_density_kg_m
+    # Grouped so that the vertical segments' stretch and mass tendons are contiguous: the
+    # plant rewrites them at every sample as the rope winds, as slices.
+    groups: dict[tuple[str, str], list[str]] = defaultdict(list)
     for seg in rope_segments(p, opts):
         l_seg = k_scale[seg.span]
         k = p.rope_ea_n / l_seg
         name = f"{seg.side}_{seg.span}_segment{seg.index}"
-        L.append(_fixed(name, seg.stretch,
-                        f'stiffness="{_g(k)}" damping="{_g(p.rope_damping_time_s * k)}" '
-                        f'springlength="0" armature="{_g(rho * l_seg / 12)}"'))
-        L.append(_fixed(f"{name}_mass", seg.mean, f'armature="{_g(rho * l_seg)}"'))
+        groups[seg.span, "stretch"].append(_fixed(
+            name, seg.stretch, f'stiffness="{_g(k)}" damping="{_g(p.rope_damping_time_s * k)}" '
+            f'springlength="0" armature="{_g(rho * l_seg / 12)}"'))
+        groups[seg.span, "mass"].append(_fixed(f"{name}_mass", seg.mean,
+                                               f'armature="{_g(rho * l_seg)}"'))
+    for group in (("vertical", "stretch"), ("vertical", "mass"), ("catenary", "stretch"),
+                  ("catenary", "mass")):
+        L.extend(groups[group])
     for i, side in enumerate(SIDES):
         roll = half_b if i == 0 else -half_b
         L.append(_fixed(f"{side}_tension_link",
@@ -311,17 +318,21 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
         hold = key.drum_hold_torque_n_m if key else 0.0
         L.append(f'    <general name="drum_servo" joint="drum_hinge" gainprm="{_g(kp)}" '
                  f'biastype="affine" biasprm="{_g(hold)} {_g(-kp)} {_g(-kv)}"/>')
-    for side in SIDES:
-        if not opts.rotors_held:
+    # motors first and side by side: the controller's currents are written as one slice
+    if not opts.rotors_held:
+        for side in SIDES:
             L.append(f'    <general name="{side}_ema_motor" joint="{side}_rotor_hinge" '
                      f'gear="{_g(kt)}" dyntype="filterexact" '
                      f'dynprm="{_g(p.current_loop_time_s)}" gainprm="1" ctrllimited="true" '
                      f'ctrlrange="{_g(-p.current_limit_a)} {_g(p.current_limit_a)}"/>')
+        for side in SIDES:
             L.append(f'    <motor name="{side}_resistance_fault" joint="{side}_rotor_hinge" '
                      'gear="1"/>')
-        l_seg_v = p.vertical_rope_length_m / n
+    l_seg_v = p.vertical_rope_length_m / n
+    for side in SIDES:
         L.append(f'    <general name="{side}_static_weight" tendon="{side}_static_weight" '
                  'gainprm="0" biastype="affine" biasprm="1 0 0"/>')
+    for side in SIDES:
         L.append(f'    <general name="{side}_vertical_rope_weight" '
                  f'tendon="{side}_vertical_rope_weight" gainprm="0" biastype="affine" '
                  f'biasprm="{_g(rho * p.gravity_m_s2 * l_seg_v)} 0 0"/>')

@@ -30,6 +30,13 @@ def _id(m: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     return i
 
 
+def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """A slice when the ids are consecutive (cheaper writes), else the ids themselves."""
+    if len(ids) and np.all(np.diff(ids) == 1):
+        return slice(int(ids[0]), int(ids[-1]) + 1)
+    return ids
+
+
 def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     """(K, M) of the compiled model about qpos = 0 at rest.
 
@@ -124,6 +131,9 @@ class MujocoPlant:
             self.rotor_dof = np.array([m.jnt_dofadr[j] for j in rot])
             self.rotor_qpos = np.array([m.jnt_qposadr[j] for j in rot])
             self.motor_act = np.array([m.actuator_actadr[a] for a in self.motor])
+            self._motor = _as_slice(self.motor)
+            self._act = self.data.act[_as_slice(self.motor_act)]    # a view: no copy
+            self._ctrl = self.data.ctrl
             # wrap index of the rotor coefficient in each EMA link (written first)
             self.ema_rotor_wrap = m.tendon_adr[self.ema_link]
         if self.has_drum:
@@ -133,11 +143,24 @@ class MujocoPlant:
         self.skip_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_slide")]
         self.roll_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_roll")]
         self.transmission = np.ones(2)           # f_af3 per side
+        self._ema_offset = False
         self.ema_springlength = np.zeros(2)
-        self.meas = Measurements.zeros()
         per_side = SENSORS_PER_SIDE if self.has_rotors else SENSORS_PER_SIDE - 2
         self._sd = self.data.sensordata[self.sensor0:self.sensor0 + 2 * per_side]
         self._sd = self._sd.reshape(2, per_side)
+        # measurements = W @ sensors: rows tension, angle, speed, position, velocity, force
+        # (Measurements field order), the current is copied from the actuator state
+        self._buf = np.zeros((7, 2))
+        self.meas = Measurements.view(self._buf)
+        if self.has_rotors:
+            w = np.zeros((6, SENSORS_PER_SIDE))
+            w[0, 0], w[0, 1] = p.link_stiffness_n_m, p.link_damping_n_s_m
+            w[1, 4] = w[2, 5] = w[3, 6] = w[4, 7] = 1.0
+            w[5, 2], w[5, 3] = p.ema_stiffness_n_m, p.ema_damping_n_s_m
+            self._w = w
+            self._sd_t = self._sd.T
+        self._vert = (_as_slice(self.vert_stretch), _as_slice(self.vert_mass))
+        self._weight_bias = m.actuator_biasprm[_as_slice(self.vert_weight), 0]   # a view
 
     @classmethod
     def from_params(cls, p: PlantParams, opts: BuildOptions = FREE) -> MujocoPlant:
@@ -209,19 +232,14 @@ class MujocoPlant:
         return self.p.link_stiffness_n_m * sd[:, 0] + self.p.link_damping_n_s_m * sd[:, 1]
 
     def measure(self) -> Measurements:
-        """Fill the (reused) measurement record from the sensors; see controllers.base."""
-        sd, p, ms = self._sd, self.p, self.meas
-        np.multiply(p.link_stiffness_n_m, sd[:, 0], out=ms.tension_n)
-        ms.tension_n += p.link_damping_n_s_m * sd[:, 1]
-        np.subtract(sd[:, 2], self.ema_springlength, out=ms.ema_force_n)
-        ms.ema_force_n *= p.ema_stiffness_n_m
-        ms.ema_force_n += p.ema_damping_n_s_m * sd[:, 3]
-        ms.motor_angle_rad[:] = sd[:, 4]
-        ms.motor_speed_rad_s[:] = sd[:, 5]
-        ms.carriage_position_m[:] = sd[:, 6]
-        ms.carriage_velocity_m_s[:] = sd[:, 7]
-        ms.current_a[:] = self.data.act[self.motor_act]
-        return ms
+        """Fill the (reused) measurement record from the sensors; see controllers.base.
+        F_cn = k_cn stretch + c_cn rate (load cell); F_ema = k_ema (stretch - offset) + c rate."""
+        buf = self._buf
+        np.matmul(self._w, self._sd_t, out=buf[:6])
+        if self._ema_offset:
+            buf[5] -= self.p.ema_stiffness_n_m * self.ema_springlength
+        buf[6] = self._act
+        return self.meas
 
     def skip_position(self) -> float:
         return float(self.data.qpos[self.skip_qpos])
@@ -239,30 +257,46 @@ class MujocoPlant:
                 m.actuator_gear[self.motor, 0])
 
     # ---------------------------------------------------------------- run-time updates
-    def set_vertical_lengths(self, l_v: np.ndarray) -> None:
-        """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow
-        (quasi-static length change; the d(M)/dt terms of the varying mass are neglected)."""
-        m, p, n = self.model, self.p, self._n
-        l_seg = np.repeat(l_v / n, n)
+    def vertical_length_table(self, l_v: np.ndarray) -> np.ndarray:
+        """Per-sample model values for vertical rope lengths ``l_v`` (n, 2): rows of
+        [stiffness (2N), damping (2N), stretch armature (2N), mass armature (2N), weight (2)]."""
+        p, n = self.p, self._n
+        l_seg = np.repeat(l_v / n, n, axis=1)
         k = p.rope_ea_n / l_seg
-        m.tendon_stiffness[self.vert_stretch] = k
-        m.tendon_damping[self.vert_stretch] = p.rope_damping_time_s * k
-        m.tendon_armature[self.vert_stretch] = p.rope_linear_density_kg_m * l_seg / 12
-        m.tendon_armature[self.vert_mass] = p.rope_linear_density_kg_m * l_seg
-        m.actuator_biasprm[self.vert_weight, 0] = (p.rope_linear_density_kg_m *
-                                                   p.gravity_m_s2 * l_v / n)
+        rho = p.rope_linear_density_kg_m
+        return np.hstack([k, p.rope_damping_time_s * k, rho * l_seg / 12, rho * l_seg,
+                          rho * p.gravity_m_s2 * l_v / n])
+
+    def set_vertical_row(self, row: np.ndarray) -> None:
+        """Apply one row of :meth:`vertical_length_table` (quasi-static length change; the
+        d(M)/dt terms of the varying rope mass are neglected)."""
+        m, n2 = self.model, 2 * self._n
+        stretch, mass = self._vert
+        m.tendon_stiffness[stretch] = row[:n2]
+        m.tendon_damping[stretch] = row[n2:2 * n2]
+        m.tendon_armature[stretch] = row[2 * n2:3 * n2]
+        m.tendon_armature[mass] = row[3 * n2:4 * n2]
+        self._weight_bias[:] = row[4 * n2:]
+
+    def set_vertical_lengths(self, l_v: np.ndarray) -> None:
+        """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow."""
+        self.set_vertical_row(self.vertical_length_table(np.asarray(l_v)[None, :])[0])
 
     def set_winding_offsets(self, delta: np.ndarray) -> None:
         """Extra rope length wound onto each drum groove (2,), m (crossovers, irregularity)."""
         self.model.tendon_lengthspring[self.cat_drum_segment, :] = -delta[:, None]
 
-    def set_drum_reference(self, theta: float, omega: float) -> None:
+    def drum_control(self, theta: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        """Drum servo control for angle and speed references: theta + (kv/kp) omega."""
         kp = self.model.actuator_gainprm[self.drum_servo, 0]
         kv = -self.model.actuator_biasprm[self.drum_servo, 2]
-        self.data.ctrl[self.drum_servo] = theta + kv / kp * omega
+        return theta + kv / kp * omega
+
+    def set_drum_reference(self, theta: float, omega: float) -> None:
+        self.data.ctrl[self.drum_servo] = self.drum_control(theta, omega)
 
     def set_currents(self, i_cmd: np.ndarray) -> None:
-        self.data.ctrl[self.motor] = i_cmd
+        self._ctrl[self._motor] = i_cmd
 
     def set_efficiency(self, factor: np.ndarray) -> None:
         """Torque produced per unit q-axis current, 1 - z_mulf (f_af2 = -z_mulf i_q)."""
@@ -286,5 +320,6 @@ class MujocoPlant:
         theta = self.data.qpos[self.rotor_qpos]
         self.ema_springlength += np.where(changed, (f_af3 - self.transmission) * z * theta, 0)
         self.transmission = f_af3.copy()
+        self._ema_offset = True
         self.model.wrap_prm[self.ema_rotor_wrap] = f_af3 * z
         self.model.tendon_lengthspring[self.ema_link, :] = self.ema_springlength[:, None]

@@ -5,6 +5,7 @@ its currents are held (ZOH) over the physics steps in between."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -111,84 +112,106 @@ def empty_rollout(n: int, nq: int, static: np.ndarray,
 class SampledLoop:
     """The mjcb_control callback: at each sample instant, update the drum reference, rope
     lengths, winding disturbance and faults, read the sensors, run the controller, and hold
-    its currents until the next sample."""
+    its currents until the next sample. Per-sample plant values are tabulated up front and
+    samples are buffered raw, so the callback does little more than copy rows."""
 
     def __init__(self, plant: MujocoPlant, controller: Controller, drum: DrumSchedule,
                  faults: FaultSchedule, rec: Rollout, rng: np.random.Generator):
         p = plant.p
-        self.plant, self.controller, self.drum, self.faults, self.rec = (
-            plant, controller, drum, faults, rec)
+        self.plant, self.controller, self.faults, self.rec = plant, controller, faults, rec
         self.period = p.control_period_s
-        self.n = len(rec.time_s)
+        self.n = n = len(rec.time_s)
         self.k = 0
         self.next_t = -0.5 * plant.dt
         self.rng = rng
         self.noise = p.tension_noise_n
         self.quantum = 2 * math.pi / p.encoder_counts_per_rev if p.encoder_counts_per_rev else 0
-        moving = np.ones(self.n, dtype=bool)
+        self.drum_ctrl = plant.drum_control(drum.theta_ref, drum.omega_ref)
+        self.vertical = plant.vertical_length_table(drum.vertical_length)
+        self.winding = -np.repeat(drum.winding_offset[:, :, None], 2, axis=2)
+        moving = np.ones(n, dtype=bool)
         moving[1:] = np.any(np.diff(drum.vertical_length, axis=0) != 0, axis=1) | \
             np.any(np.diff(drum.winding_offset, axis=0) != 0, axis=1)
         self.moving = moving
-        changed = np.ones(self.n, dtype=bool)
+        changed = np.ones(n, dtype=bool)
         changed[1:] = (np.any(np.diff(faults.efficiency, axis=0) != 0, axis=1) |
                        np.any(np.diff(faults.stuck, axis=0), axis=1))
         self.fault_changed = changed
         self.resistance_on = np.any(faults.resistance != 0, axis=1)
         self.resistance_on[1:] |= self.resistance_on[:-1]       # write the zero after a window
+        self.transmission_on = faults.any_transmission
         self.brakes = controller.brakes_on
         self.limit = BLOWUP_FACTOR * max(float(np.abs(rec.static_tension_n).max()), 1.0)
+        m = plant.model
+        self.servo, self.winding_ids = plant.drum_servo, plant.cat_drum_segment
+        self.raw = np.zeros((n, 7, 2))           # Measurements rows, as the controller saw them
+        self.u = rec.current_cmd_a
+        q = [plant.skip_qpos, plant.roll_qpos, plant.drum_qpos]
+        self.q_ids = np.array(q)
+        self.q = np.zeros((n, 3))
+        self.telemetry = list(rec.telemetry.items())
+        self.lengthspring = m.tendon_lengthspring
+        self.ctrl, self.qpos = plant.data.ctrl, plant.data.qpos     # views, looked up once
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         if d.time < self.next_t or self.k >= self.n:
             return
         k = self.k
-        t = k * self.period
-        plant, drum, faults, rec = self.plant, self.drum, self.faults, self.rec
-        plant.set_drum_reference(drum.theta_ref[k], drum.omega_ref[k])
+        plant, faults = self.plant, self.faults
+        self.ctrl[self.servo] = self.drum_ctrl[k]
         if self.moving[k]:
-            plant.set_vertical_lengths(drum.vertical_length[k])
-            plant.set_winding_offsets(drum.winding_offset[k])
+            plant.set_vertical_row(self.vertical[k])
+            self.lengthspring[self.winding_ids] = self.winding[k]
         if self.fault_changed[k]:
             plant.set_efficiency(faults.efficiency[k])
             plant.set_brakes(faults.stuck[k] | self.brakes)
         if self.resistance_on[k]:
             plant.set_resistance(faults.resistance[k])
-        if faults.any_transmission:
+        if self.transmission_on:
             plant.set_transmission(faults.transmission[k])
         y = plant.measure()
-        if not (abs(y.tension_n[0]) < self.limit and abs(y.tension_n[1]) < self.limit):
-            bad = 0 if not abs(y.tension_n[0]) < self.limit else 1
-            raise SimulationDiverged(t, f"{SIDES[bad]} rope tension (N)",
+        t0, t1 = y.tension_n
+        if not (abs(t0) < self.limit and abs(t1) < self.limit):
+            bad = 0 if not abs(t0) < self.limit else 1
+            raise SimulationDiverged(k * self.period, f"{SIDES[bad]} rope tension (N)",
                                      float(y.tension_n[bad]))
         if self.noise or self.quantum:
             y = self._corrupt(y)
-        u = self.controller.step(t, y)
+        u = self.controller.step(k * self.period, y)
         plant.set_currents(u)
-        rec.time_s[k] = t
-        rec.tension_n[k] = y.tension_n
-        rec.current_cmd_a[k] = u
-        rec.current_a[k] = y.current_a
-        rec.carriage_m[k] = y.carriage_position_m
-        rec.motor_speed_rad_s[k] = y.motor_speed_rad_s
-        rec.ema_force_n[k] = y.ema_force_n
-        rec.skip_roll_rad[k] = plant.skip_roll()
-        rec.skip_position_m[k] = plant.skip_position()
-        rec.drum_angle_rad[k] = plant.drum_angle()
-        rec.motor_torque_n_m[k] = plant.motor_torque()
+        self.raw[k] = plant._buf if y is plant.meas else np.stack(
+            [getattr(y, f.name) for f in dataclasses.fields(y)])
+        self.u[k] = u
+        self.q[k] = self.qpos.take(self.q_ids)
+        for key, arr in self.telemetry:
+            arr[k] = self.controller.telemetry[key]
         if k % FRAME_EVERY == 0:
-            rec.frame_qpos[k // FRAME_EVERY] = d.qpos
-        for key, value in self.controller.telemetry.items():
-            rec.telemetry[key][k] = value
+            self.rec.frame_qpos[k // FRAME_EVERY] = self.qpos
         self.k = k + 1
-        rec.samples_done = self.k
         self.next_t = self.k * self.period - 0.5 * plant.dt
+
+    def finish(self) -> None:
+        """Unpack the raw buffers into the record (also after a failure: what ran)."""
+        rec, n, raw = self.rec, self.k, self.raw
+        rec.samples_done = n
+        rec.time_s[:] = np.arange(self.n) * self.period
+        rec.tension_n[:n] = raw[:n, 0]
+        rec.motor_speed_rad_s[:n] = raw[:n, 2]
+        rec.carriage_m[:n] = raw[:n, 3]
+        rec.ema_force_n[:n] = raw[:n, 5]
+        rec.current_a[:n] = raw[:n, 6]
+        rec.skip_position_m[:n] = self.q[:n, 0]
+        rec.skip_roll_rad[:n] = self.q[:n, 1]
+        rec.drum_angle_rad[:n] = self.q[:n, 2]
+        rec.motor_torque_n_m[:n] = (self.plant.p.torque_constant_n_m_a *
+                                    self.faults.efficiency[:n] * raw[:n, 6])
 
     def _corrupt(self, y: Measurements) -> Measurements:
         y = y.copy()
         if self.noise:
             y.tension_n += self.noise * self.rng.standard_normal(2)
         if self.quantum:
-            y.motor_angle_rad = np.round(y.motor_angle_rad / self.quantum) * self.quantum
+            y.motor_angle_rad[:] = np.round(y.motor_angle_rad / self.quantum) * self.quantum
         return y
 
 
@@ -244,4 +267,5 @@ def simulate(p: PlantParams, controller: Controller, faults: list[Fault], durati
         raise
     finally:
         rec.wall_s = time.perf_counter() - t0
+        loop.finish()
     return rec
