@@ -12,7 +12,7 @@ import rerun as rr
 import controllers
 from controllers.base import Measurements
 from twin import recording
-from twin.errors import SimulationDiverged
+from twin.errors import BadInput, SimulationDiverged
 from twin.faults import Fault
 from twin.outputs import TRACE_COLUMNS, trace_table
 from twin.params import PRESETS
@@ -282,6 +282,13 @@ def test_bad_data_raises_instead_of_a_silently_short_recording(pid_run, tmp_path
     monkeypatch.setattr(recording, "signal_series", one_short)
     with pytest.raises(ValueError, match="same length"):
         recording.write_recording(pid_run, tmp_path / "bad.rrd", LAB)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_rerun_switched_off_is_an_error_not_a_missing_file(pid_run, tmp_path, monkeypatch):
+    monkeypatch.setenv("RERUN", "off")
+    with pytest.raises(BadInput, match="RERUN=off"):
+        recording.write_recording(pid_run, tmp_path / "off.rrd", LAB)
     assert list(tmp_path.iterdir()) == []
 
 

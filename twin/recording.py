@@ -42,6 +42,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.error_utils import catch_and_log_exceptions
 
+from twin.errors import BadInput
 from twin.metrics import REGULATION_LIMIT
 from twin.mjcf import SIDES, catenary_segments
 from twin.params import PlantParams
@@ -511,7 +512,13 @@ def _atomic_recording(path: str | os.PathLike, app_id: str,
     """A recording stream saving to a temporary file renamed to ``path`` on success only."""
     target = Path(path)
     tmp = target.with_name(f".{target.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    off = BadInput("--record", "rerun logging is switched off (RERUN=off in the environment): "
+                               "no recording written")
+    if os.environ.get("RERUN", "").strip().lower() in ("0", "false", "off", "no"):
+        raise off           # before making a stream, which would warn when dropped
     rec = rr.RecordingStream(app_id, recording_id=uuid.uuid4())
+    if not rr.is_enabled(rec):
+        raise off
     done = False
     try:
         rec.save(tmp, default_blueprint=blueprint)
