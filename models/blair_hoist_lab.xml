@@ -35,7 +35,7 @@
       </body>
     </body>
     <body name="left_rotor" pos="-0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001"/>
+      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>
@@ -55,7 +55,7 @@
       </body>
     </body>
     <body name="right_rotor" pos="0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001"/>
+      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>

@@ -10,7 +10,7 @@ from typing import Any, NoReturn
 from twin.errors import BadInput, SimulationDiverged
 
 # Commands that later issues fill in; they are listed so users see where they will live.
-PLANNED = {"table2": "issue #3 (controllers)"}
+PLANNED: dict[str, str] = {}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,10 +38,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", metavar="OUT.json", help="summary JSON ('-' = stdout)")
     run.add_argument("--trace", metavar="OUT.csv", help="per-sample CSV trace")
     run.add_argument("--record", metavar="OUT.rrd", help="rerun recording")
+    run.add_argument("--gains", metavar="FILE.json", help="controller gains (tune --output)")
     t2 = sub.add_parser("table2", help="the paper's Table 2 on the twin")
-    t2.add_argument("--json")
-    t2.add_argument("--markdown")
-    t2.add_argument("--figures")
+    t2.add_argument("--json", metavar="OUT.json")
+    t2.add_argument("--markdown", metavar="OUT.md")
+    t2.add_argument("--figures", metavar="DIR")
+    t2.add_argument("--record", metavar="DIR", help="one rerun recording per condition")
+    t2.add_argument("--seed", type=int, default=0)
     va = sub.add_parser("validate", help="MJCF vs ODE validation")
     va.add_argument("--preset", choices=("lab", "deep-shaft"))
     va.add_argument("--json")
@@ -56,6 +59,19 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_flags(ex)
     ex.add_argument("--segments", type=int, metavar="N")
     ex.add_argument("-o", "--output", metavar="OUT.xml", default="-")
+    tu = sub.add_parser("tune", help="fair gain tuning on condition 1 (same budget each)")
+    tu.add_argument("--controller", choices=("pid", "afsmc", "afodst", "all"), default="all")
+    tu.add_argument("--budget", type=int, default=None, metavar="N",
+                    help="rollouts per controller (default 64)")
+    tu.add_argument("--dry-run", action="store_true", help="print, do not store the gains")
+    tu.add_argument("--output", metavar="FILE.json",
+                    help="write the gains here (for run --gains) instead of the defaults")
+    try:
+        from twin.campaign import add_parser as add_campaign_parser
+    except ImportError:        # the campaign module is optional in this tree
+        add_campaign_parser = None
+    if add_campaign_parser is not None:
+        add_campaign_parser(sub)
     be = sub.add_parser("bench", help="closed-loop speed against bare mj_step")
     be.add_argument("--json", metavar="OUT.json")
     return ap
@@ -91,7 +107,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     p = sc.params()
     dt = choose_timestep(p)
-    controller = make_controller(sc.controller, p)
+    controller = make_controller(sc.controller, p, args.gains)
     condition = sc.condition if sc.condition is not None else (None if sc.faults else 1)
     meta = {"preset": sc.preset, "controller": sc.controller, "plant": sc.plant,
             "condition": condition, "seed": sc.seed, "duration_s": sc.duration,
@@ -183,6 +199,64 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0 if all(c["passed"] for c in res["cases"]) else 1
 
 
+def cmd_table2(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from twin import outputs, table2
+
+    with tqdm(total=len(table2.CONDITIONS) * len(table2.CONTROLLERS), desc="table2",
+              file=sys.stderr) as bar:
+        rows, runs = table2.run_table2(seed=args.seed, progress=lambda: bar.update(1))
+    md = table2.markdown(rows)
+    if args.json:
+        outputs.write_json({"rows": rows, "shape": table2.shape_summary(rows)}, args.json)
+    if args.markdown:
+        outputs._write_text(args.markdown, md)
+    if args.figures:
+        for path in table2.figures(runs, args.figures):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.record:
+        from pathlib import Path
+
+        from twin.params import PRESETS
+        from twin.recording import write_comparison
+        Path(args.record).mkdir(parents=True, exist_ok=True)
+        for k in table2.CONDITIONS:
+            path = str(Path(args.record) / f"condition{k}.rrd")
+            write_comparison({c: runs[k, c] for c in table2.CONTROLLERS}, path,
+                             PRESETS["lab"])
+            print(f"wrote {path}", file=sys.stderr)
+    if args.json != "-":
+        print(md)
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from twin import tuning
+
+    budget = args.budget or tuning.DEFAULT_BUDGET
+    if budget < 1:
+        raise BadInput("--budget", f"must be >= 1 (got {budget})")
+    names = ("pid", "afsmc", "afodst") if args.controller == "all" else (args.controller,)
+    results = {}
+    for name in names:
+        with tqdm(total=budget, desc=f"tune {name}", file=sys.stderr) as bar:
+            res = tuning.tune(name, budget, progress=lambda i, n, b=bar: b.update(1))
+        results[name] = res
+        print(f"{name}: rms {res['objective_rms_n']:.4f} N with {res['tuned']} "
+              f"({res['finite']}/{budget} runs stayed in the band)")
+    if not args.dry_run:
+        from pathlib import Path
+        command = f"hoist-twin tune --controller {args.controller} --budget {budget}"
+        if args.output:
+            tuning.save(results, command + f" --output {args.output}", Path(args.output))
+        else:
+            tuning.save(results, command)
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from twin import outputs
     from twin.bench import run_benchmarks
@@ -194,7 +268,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
-            "modes": cmd_modes, "bench": cmd_bench, "validate": cmd_validate}
+            "modes": cmd_modes, "bench": cmd_bench, "validate": cmd_validate,
+            "tune": cmd_tune, "table2": cmd_table2}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -204,6 +279,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"hoist-twin {args.command}: not implemented yet ({PLANNED[args.command]})",
                   file=sys.stderr)
             return 1
+        if args.command == "campaign":
+            from twin.campaign import cmd_campaign
+            return cmd_campaign(args)
         return COMMANDS[args.command](args)
     except BadInput as e:
         print(f"hoist-twin {args.command}: {e}", file=sys.stderr)

@@ -253,7 +253,8 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
                  f'{_g(h - 3.5 * r_s)}">')
         if not opts.rotors_held:
             L.append(f'      <joint name="{side}_rotor_hinge" type="hinge" axis="0 0 1" '
-                     f'damping="{_g(p.motor_damping_n_m_s_rad)}"/>')
+                     f'damping="{_g(p.motor_damping_n_m_s_rad)}" '
+                     f'frictionloss="{_g(p.drivetrain_friction_n_m)}"/>')
         L.append(f'      <inertial pos="0 0 0" mass="1" diaginertia="{_g(p.motor_inertia_kg_m2)} '
                  f'{_g(p.motor_inertia_kg_m2)} {_g(p.motor_inertia_kg_m2)}"/>')
         L.append(f'      <geom name="{side}_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" '

@@ -91,6 +91,9 @@ class PlantParams:
     current_limit_a: float = _f(3.0, "A: i_max, peak current of a 400 W servo drive")
     gearbox_ratio: float = _f(0.1, "P: gearbox 1:10 (output/input speed)")
     screw_lead_m_rad: float = _f(5e-3 / (2 * math.pi), "A: z_bc, 5 mm ball-screw lead per rev")
+    drivetrain_friction_n_m: float = _f(0.1, "A: Coulomb drag at the motor shaft: 1:10 size-60 "
+                                              "planetary no-load torque ~0.07 + servo motor "
+                                              "~0.02 + screw preload ~0.01 N m", strict=False)
     brake_damping_n_m_s_rad: float = _f(1e5, "A: holding brake modelled as a viscous lock; "
                                              "creep = torque/this")
 
@@ -183,6 +186,7 @@ DEEP_SHAFT = PlantParams(
     gearbox_ratio=0.02,                  # 1:50 planetary
     screw_lead_m_rad=0.02 / (2 * math.pi),
     brake_damping_n_m_s_rad=1e6,
+    drivetrain_friction_n_m=2.0,         # ~2 % of a ~100 N m drive's rated torque
     attachment_mass_kg=500.0,            # cappel + suspension gear + load pin
     link_stiffness_n_m=1e8,              # suspension gear
     link_damping_n_s_m=2.2e4,            # ~5 % of the attachment mode

@@ -42,11 +42,27 @@ def design_model(p: PlantParams) -> DesignModel:
         sample_period_s=p.control_period_s)
 
 
-def make_controller(name: str, p: PlantParams) -> Controller:
+def make_controller(name: str, p: PlantParams, gains_file: str | None = None) -> Controller:
+    """The controller ``name`` designed for ``p`` with the stored tuned gains, or those in
+    ``gains_file`` (the format ``hoist-twin tune --output`` writes)."""
     if name not in CONTROLLERS:
         raise BadInput("controller", f"{name!r} is not available in this version "
                                      f"(available: {', '.join(CONTROLLERS)})")
-    return CONTROLLERS[name](design_model(p))
+    from controllers.tuned import gains_from_file, load_gains
+
+    model = design_model(p)
+    if gains_file is not None and name != "none":
+        try:
+            gains = gains_from_file(name, gains_file)
+        except OSError as e:
+            raise BadInput("--gains", f"cannot read {gains_file!r}: {e.strerror}") from None
+        except KeyError:
+            raise BadInput("--gains", f"{gains_file} has no gains for {name!r}") from None
+        except ValueError as e:
+            raise BadInput("--gains", f"{gains_file}: {e}") from None
+    else:
+        gains = load_gains(name) if name != "none" else None
+    return CONTROLLERS[name](model, gains) if gains is not None else CONTROLLERS[name](model)
 
 
 @contextlib.contextmanager

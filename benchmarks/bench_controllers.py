@@ -1,0 +1,29 @@
+"""Per-sample cost of each controller's step (us) and the lab closed-loop real-time factor with
+AFODST: `python benchmarks/bench_controllers.py`. Targets (issue #3): AFODST step < 20 us,
+closed loop >= 30x real time."""
+
+import timeit
+
+from twin.params import PRESETS
+from twin.plant import MujocoPlant
+from twin.rollout import make_controller, simulate
+
+
+def main() -> None:
+    p = PRESETS["lab"]
+    plant = MujocoPlant.from_params(p)
+    plant.reset(plant.solve_equilibrium(), hold_current=True)
+    y = plant.measure()
+    for name in ("none", "pid", "afsmc", "afodst"):
+        c = make_controller(name, p)
+        c.step(0.0, y)
+        n = 20000
+        best = min(timeit.repeat(lambda c=c: c.step(0.0, y), number=n, repeat=3)) / n
+        print(f"{name:7s} step {best * 1e6:6.1f} us")
+    walls = [simulate(p, make_controller("afodst", p), [], 12.0).wall_s for _ in range(3)]
+    print(f"afodst closed loop, 12 s lab: {min(walls):.3f} s wall, "
+          f"{12.0 / min(walls):.1f}x real time")
+
+
+if __name__ == "__main__":
+    main()

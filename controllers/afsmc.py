@@ -1,0 +1,98 @@
+"""``afsmc``: the paper's baseline (ref. [48], SPEC 5.2): adaptive fuzzy sliding-mode tension
+loop with PID speed loops and equal and opposite commands (no allocation).
+
+Tension loop, E1 = dF - F_ref:
+    s = E1 + lambda * integral(E1)                       (sliding surface)
+    phi(s) = fuzzy smooth switch: three rules (negative, zero, positive) on s / s_b with
+             Gaussian sets, centre-average defuzzification -> a smooth sgn in [-1, 1]
+    Khat' = gamma |s| - eta Khat, Khat >= 0               (adaptive switching gain, leaky)
+    v = K_af s + Khat phi(s)                              (rad/s)
+    omega_ref(1) = -v, omega_ref(2) = +v
+Speed loops (per EMA): i = ff + K_vf e + K_if integral(e) + K_df de/dt, e = omega_ref - omega,
+ff = z_bc z_gb F_ema / K_t (the same load feedforward the other controllers get); the integral
+is clamped while the current saturates.
+The paper's gains (K_af, K_vf, K_df, sigma, gamma, eta) name the same roles; their printed
+values lost their exponent signs, so the twin's are tuned (controllers/tuned_gains.json).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.base import DesignModel, Measurements
+
+_SET = (-1.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class AfsmcGains:
+    k_af: float = 5.0                 # rad/s per N
+    surface_lambda: float = 10.0      # 1/s ("sigma" in the paper's list)
+    gamma: float = 5.0                # adaptation rate, rad/s per N s
+    eta: float = 0.1                  # 1/s leakage
+    boundary_n: float = 0.5           # s_b, N
+    speed_bandwidth_hz: float = 60.0  # sets K_vf = J w / K_t
+    speed_integral_ratio: float = 0.2  # K_if = ratio * w * K_vf
+    speed_derivative_s: float = 0.0   # K_df = this * K_vf
+    f_ref_n: float = 0.0
+
+
+def fuzzy_switch(x: float) -> float:
+    """Smooth sgn: rules N/Z/P on x with Gaussian sets (width 0.5) and consequents -1/0/+1."""
+    x = min(max(x, -1.0), 1.0)
+    w = [math.exp(-2.0 * (x - c) ** 2) for c in _SET]
+    return (w[2] - w[0]) / (w[0] + w[1] + w[2])
+
+
+class AfsmcControl:
+    name = "afsmc"
+    brakes_on = False
+    telemetry_keys = {"sliding_surface": 1, "switching_gain": 1}
+
+    def __init__(self, model: DesignModel, gains: AfsmcGains | None = None):
+        self.m = model
+        self.g = g = gains or AfsmcGains()
+        w = 2 * math.pi * g.speed_bandwidth_hz
+        self.kp = model.motor_inertia_kg_m2 * w / model.torque_constant_n_m_a
+        self.ki = g.speed_integral_ratio * w * self.kp
+        self.kd = g.speed_derivative_s * self.kp
+        self.telemetry: dict[str, float | np.ndarray] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        self.int_e1 = 0.0
+        self.k_hat = 0.0
+        self.int_speed = [0.0, 0.0]
+        self.prev_err: list[float] | None = None
+        self._out = np.zeros(2)
+
+    def step(self, t: float, y: Measurements) -> np.ndarray:
+        g, m, ts = self.g, self.m, self.m.sample_period_s
+        e1 = float(y.tension_n[0] - y.tension_n[1]) - g.f_ref_n
+        self.int_e1 += e1 * ts
+        s = e1 + g.surface_lambda * self.int_e1
+        phi = fuzzy_switch(s / g.boundary_n)
+        self.k_hat = max(0.0, self.k_hat + ts * (g.gamma * abs(s) - g.eta * self.k_hat))
+        v = g.k_af * s + self.k_hat * phi
+        lim, ff = m.current_limit_a, m.transmission_m_rad / m.torque_constant_n_m_a
+        speed, force = y.motor_speed_rad_s.tolist(), y.ema_force_n.tolist()
+        errs = [-v - speed[0], v - speed[1]]
+        prev = self.prev_err or errs
+        for i in range(2):
+            err = errs[i]
+            i_cmd = (ff * force[i] + self.kp * err + self.ki * self.int_speed[i]
+                     + self.kd * (err - prev[i]) / ts)
+            if abs(i_cmd) >= lim:
+                i_cmd = math.copysign(lim, i_cmd)
+                if err * i_cmd < 0:
+                    self.int_speed[i] += err * ts
+            else:
+                self.int_speed[i] += err * ts
+            self._out[i] = i_cmd
+        self.prev_err = errs
+        self.telemetry["sliding_surface"] = s
+        self.telemetry["switching_gain"] = self.k_hat
+        return self._out

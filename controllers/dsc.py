@@ -1,0 +1,136 @@
+"""Dynamic surface control with a barrier Lyapunov function (paper eqs. 28-44).
+
+States: z1 = dF = F_cn(1) - F_cn(2), z2(i) = F_ema(i), z3(i) = theta_hs'(i).
+
+Step 1 (eqs. 28-35), E1 = z1 - F_ref:
+    X = d_s'(1) - d_s'(2) + 2 alpha_1 (F_ref' - sigma_1 E1 - psihat_1^T R_1 - eta_1 sgn(E1)),
+    alpha_1 = (1 + sin theta_qx) / (2 k_ema),
+    z3d(1) = mu X / (z_bc z_gb),  z3d(2) = (mu - 1) X / (z_bc z_gb)     (so z(z3d1 - z3d2) = X)
+    psihat_1' = varpi_1 (E1 R_1 - rho_1 psihat_1)
+Filter (eq. 36): theta_f zbar' + zbar = z3d, zbar(0) = z3d(0).
+Step 2 (eqs. 37-44), per EMA, E2 = z3 - zbar, |E2| < w (barrier), gamma = 1/(w^2 - E2^2):
+    u = (1/b1) [b2 z3 + b3 z2 - eta_2 sgn((gamma+1) E2) - psihat_2^T R_2 - sigma_2 E2
+         + (alpha_2 e_2 + delta_2 chi_2 + betahat_2)
+         - (chi_a + gamma chi_b + gamma^2 chi_c) E2/(gamma + 1) + zbar']
+    psihat_2' = varpi_2 (E2 R_2 (gamma + 1) - rho_2 psihat_2)
+    b1 = K_t/J_hs, b2 = B_hs/J_hs, b3 = z_bc z_gb/J_hs.
+
+sgn() is the paper's; ``boundary`` > 0 replaces sgn(x) by tanh(x/boundary). If |E2| reaches
+the barrier (a real drive can be pushed there by saturation), gamma is evaluated at 0.999 w.
+The current is saturated at the drive limit and psihat_2 stops learning (its leak stays) while
+the current is saturated in the direction it would push further (anti-windup). Per-sample code
+is plain floats over the two EMAs (numpy's per-call overhead would dominate at this size).
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.base import DesignModel
+from controllers.rbf import GaussianRBF
+
+
+@dataclass(frozen=True)
+class DscGains:
+    sigma1: float = 30.0            # 1/s, tension-loop rate
+    eta1: float = 0.5               # N/s, robust term
+    varpi1: float = 20.0
+    rho1: float = 0.1
+    e1_scale_n: float = 1.0         # RBF input normalization
+    filter_time_s: float = 2e-3     # theta_f
+    sigma2: float = 400.0           # 1/s, speed-loop rate
+    eta2: float = 5.0               # rad/s^2
+    varpi2: float = 0.5
+    rho2: float = 0.1
+    barrier_rad_s: float = 50.0     # w_bd
+    chi_a: float = 20.0             # 1/s
+    chi_b: float = 0.0              # (rad/s)^2/s
+    chi_c: float = 0.0              # (rad/s)^4/s
+    e2_scale_rad_s: float = 10.0
+    boundary: float = 0.0           # 0: sgn as in the paper
+    f_ref_n: float = 0.0
+
+
+def _sgn(x: float, boundary: float) -> float:
+    if boundary > 0:
+        return math.tanh(x / boundary)
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+
+
+class DynamicSurface:
+    def __init__(self, model: DesignModel, gains: DscGains | None = None):
+        self.m = model
+        self.g = g = gains or DscGains()
+        self.z = model.transmission_m_rad
+        self.alpha1 = (1.0 + model.sin_qx) / (2.0 * model.ema_stiffness_n_m)
+        self.b1 = model.torque_constant_n_m_a / model.motor_inertia_kg_m2
+        self.b2 = model.motor_damping_n_m_s_rad / model.motor_inertia_kg_m2
+        self.b3 = model.transmission_m_rad / model.motor_inertia_kg_m2
+        self.rbf1 = GaussianRBF((g.e1_scale_n,), per_dim=5)
+        self.rbf2 = GaussianRBF((g.e2_scale_rad_s,), per_dim=5)
+        ts = model.sample_period_s
+        self.filter_a = 1.0 - math.exp(-ts / g.filter_time_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.psi1 = [0.0] * self.rbf1.size
+        self.psi2 = [[0.0] * self.rbf2.size for _ in range(2)]
+        self.zbar: list[float] | None = None
+        self.e1 = 0.0
+        self.x = 0.0
+        self.e2 = [0.0, 0.0]
+        self.z3d = [0.0, 0.0]
+        self._out = np.zeros(2)
+
+    def virtual_speeds(self, d_f: float, carriage_velocity: np.ndarray, mu: float) -> list[float]:
+        """Step 1: the rotor speed references z3d(1), z3d(2) (rad/s) for allocation mu."""
+        g, ts = self.g, self.m.sample_period_s
+        e1 = d_f - g.f_ref_n
+        r1 = self.rbf1.scalar(e1)
+        adapt = sum(map(operator.mul, self.psi1, r1))
+        v = carriage_velocity.tolist()
+        x = (v[0] - v[1]) + 2 * self.alpha1 * (-g.sigma1 * e1 - adapt
+                                               - g.eta1 * _sgn(e1, g.boundary))
+        k = ts * g.varpi1
+        self.psi1 = [p + k * (e1 * r - g.rho1 * p) for p, r in zip(self.psi1, r1, strict=True)]
+        self.e1, self.x = e1, x
+        self.z3d = [mu * x / self.z, (mu - 1.0) * x / self.z]
+        return self.z3d
+
+    def currents(self, speed: np.ndarray, ema_force: np.ndarray,
+                 fault_compensation: list[float]) -> np.ndarray:
+        """Filter + step 2: the q-axis currents (A). ``fault_compensation`` is the observer's
+        alpha_2 e_2 + delta_2 chi_2 + betahat_2 (= -f_hat_2) per EMA, rad/s^2."""
+        g, ts = self.g, self.m.sample_period_s
+        if self.zbar is None:
+            self.zbar = list(self.z3d)
+        w, lim = g.barrier_rad_s, self.m.current_limit_a
+        lim_e = 0.999 * w
+        k2 = ts * g.varpi2
+        speeds, forces = speed.tolist(), ema_force.tolist()
+        for i in range(2):
+            z3, zbar, z3d = speeds[i], self.zbar[i], self.z3d[i]
+            zbar_dot = (z3d - zbar) / g.filter_time_s
+            e2 = z3 - zbar
+            e2c = min(max(e2, -lim_e), lim_e)
+            gam = 1.0 / (w * w - e2c * e2c)
+            gp1 = gam + 1.0
+            r2 = self.rbf2.scalar(e2)
+            psi = self.psi2[i]
+            adapt = sum(map(operator.mul, psi, r2))
+            v = (self.b2 * z3 + self.b3 * forces[i] - g.eta2 * _sgn(gp1 * e2, g.boundary)
+                 - adapt - g.sigma2 * e2 + fault_compensation[i]
+                 - (g.chi_a + gam * g.chi_b + gam * gam * g.chi_c) * e2 / gp1 + zbar_dot)
+            u = v / self.b1
+            # anti-windup: no learning while saturated in the direction it would push further
+            learn = 0.0 if (abs(u) >= lim and u * e2 < 0) else e2 * gp1
+            self.psi2[i] = [p + k2 * (learn * r - g.rho2 * p)
+                            for p, r in zip(psi, r2)]  # noqa: B905 (hot loop)
+            self.zbar[i] = zbar + self.filter_a * (z3d - zbar)
+            self.e2[i] = e2
+            self._out[i] = min(max(u, -lim), lim)
+        return self._out

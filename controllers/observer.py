@@ -1,0 +1,157 @@
+"""Adaptive fault observer with RBF compensation, one per EMA (paper eqs. 10-14, 27).
+
+Model of EMA i, z = [theta_hs, theta_hs'] (measured by the encoder):
+
+    z' = A z + h u + G + beta(z),  A = [[0, 1], [0, -B_hs/J_hs]],  h = [0, K_t/J_hs],
+    G = [0, -z_bc z_gb F_ema / J_hs],  beta = faults + model error
+
+Observer (eq. 12), e = zhat - z:
+
+    zhat' = A zhat + h u + G - alpha e - delta chi(e) - psihat^T R(z)
+    chi_k(e) = (|e_k|^(p_s/p_x) + theta_k) sign(e_k)                      (eq. 13)
+    psihat' = R(z) (e^T W) Gamma                                          (eq. 14)
+
+R(z) here is a constant unit plus Gaussians over the rotor speed only: the rotor angle grows
+without bound as the EMA compensates (tens of radians per run), so Gaussians over it would
+forget a learned fault as the rotor turns; the constant unit represents a constant fault
+anywhere. W satisfies the LMI of Theorem 1 (controllers/lmi.py). The fault estimate is
+f_hat = -(alpha e + delta chi + psihat^T R) (rad/s^2 in channel 2). The paper's fault
+indicator (eq. 27) integrates alpha_2 e_2 + delta_2 chi_2 + betahat_2 = -f_hat_2 for ever; here
+its magnitude is integrated with a forgetting time (``indicator_time_s``): a pure signed
+integral never forgets a cleared fault and cancels over the sinusoidal f_af1.
+``indicator_time_s = 0`` gives the paper's pure integral.
+
+Discretization at the 1 kHz sample: the motor model z' = A z + h u + G is propagated exactly
+for inputs held over the sample (closed-form ZOH of A), so a healthy, exactly modelled EMA shows
+no fault (forward Euler would report a spurious fault of the order of ts/2 times the jerk).
+The correction terms (alpha e, delta chi, psihat^T R) are held over the sample too, which is
+stable for alpha ts < 2 (checked). The RBF weights by explicit Euler. The per-sample code
+loops over the two EMAs in plain floats: with 2-vectors, numpy's ~1 us per call would cost
+~30 us a step.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.base import DesignModel
+from controllers.lmi import observer_matrix, satisfies
+from controllers.rbf import GaussianRBF
+
+
+@dataclass(frozen=True)
+class ObserverGains:
+    alpha: tuple[float, float] = (200.0, 300.0)       # 1/s, per channel
+    delta: tuple[float, float] = (0.003, 0.015)       # paper's delta_fo
+    p_s: float = 3.0                                   # paper
+    p_x: float = 5.0                                   # paper
+    theta: tuple[float, float] = (1e-6, 2e-4)          # paper's theta_fo
+    # The paper's gamma_fo = diag(0.06, 1.28) (exponent signs lost) times 1e6: the rate is
+    # Gamma W, and the minimum-trace W of eq. (15) is ~1e-3 here, so the printed values
+    # would adapt on a 1e5 s scale and leave f_hat biased by (B_hs/J_hs) e_2 (see
+    # tests/test_controllers.py); this gives the RBF term a ~0.2 s time constant.
+    gamma: tuple[float, float] = (6e4, 1.28e6)         # per output channel
+    sigma: float = 0.1                                 # H-infinity level of eq. (15)
+    speed_scale_rad_s: float = 50.0                    # RBF input normalization
+    indicator_time_s: float = 0.5
+
+
+class FaultObserver:
+    """Both EMAs' observers, vectorized over the two actuators."""
+
+    def __init__(self, model: DesignModel, gains: ObserverGains | None = None,
+                 w: np.ndarray | None = None):
+        self.g = g = gains or ObserverGains()
+        self.m = model
+        self.a = observer_matrix(model.motor_inertia_kg_m2, model.motor_damping_n_m_s_rad)
+        self.alpha = np.array(g.alpha)
+        if w is None:
+            from controllers.lmi import solve_observer_lmi
+            w = solve_observer_lmi(self.a, self.alpha, g.sigma)
+        if not satisfies(self.a, self.alpha, w, g.sigma):
+            raise ValueError("observer gains do not satisfy the LMI of Theorem 1 (eq. 15)")
+        self.w = w
+        self.rbf = GaussianRBF((g.speed_scale_rad_s,), per_dim=5)
+        self.n_units = self.rbf.size + 1                       # + the constant unit
+        self.delta = np.array(g.delta)
+        self.theta = np.array(g.theta)
+        self.power = g.p_s / g.p_x
+        self.gamma = np.array(g.gamma)
+        self.kt_j = model.torque_constant_n_m_a / model.motor_inertia_kg_m2
+        self.load_j = model.transmission_m_rad / model.motor_inertia_kg_m2
+        self.b_j = model.motor_damping_n_m_s_rad / model.motor_inertia_kg_m2
+        ts = model.sample_period_s
+        if np.any(self.alpha * ts >= 2.0):
+            raise ValueError("observer gain alpha too large for the sample period (alpha ts < 2)")
+        # exact ZOH of A = [[0, 1], [0, -b]]: Phi = expm(A ts), Gam = int_0^ts expm(A s) ds
+        b = self.b_j
+        q = -math.expm1(-b * ts) / b if b > 0 else ts            # (1 - e^{-b ts}) / b
+        self._phi01, self._phi11 = q, math.exp(-b * ts)
+        self._gam00, self._gam01, self._gam11 = ts, ((ts - q) / b if b > 0 else ts * ts / 2), q
+        self.reset()
+
+    def reset(self) -> None:
+        n = self.n_units
+        self.zhat: list[list[float]] | None = None            # per EMA [angle, speed]
+        self.psi = [[[0.0] * n, [0.0] * n] for _ in range(2)]  # per EMA, per channel
+        self.e = [[0.0, 0.0], [0.0, 0.0]]
+        self.fault = [[0.0, 0.0], [0.0, 0.0]]
+        self.indicator = [0.0, 0.0]
+
+
+    def update(self, angle: np.ndarray, speed: np.ndarray, current: np.ndarray,
+               ema_force: np.ndarray) -> None:
+        """One 1 kHz step with the measured state, current and EMA force of both EMAs."""
+        ts, mul = self.m.sample_period_s, operator.mul
+        a1, a2 = self.g.alpha
+        d1, d2 = self.g.delta
+        t1, t2 = self.g.theta
+        g1, g2 = self.g.gamma
+        pw = self.power
+        (w00, w01), (w10, w11) = self.w.tolist()
+        tau = self.g.indicator_time_s
+        angles, speeds = angle.tolist(), speed.tolist()
+        currents, forces = current.tolist(), ema_force.tolist()
+        if self.zhat is None:
+            self.zhat = [[angles[i], speeds[i]] for i in range(2)]
+        for i in range(2):
+            z1, z2 = angles[i], speeds[i]
+            zh1, zh2 = self.zhat[i]
+            e1, e2 = zh1 - z1, zh2 - z2
+            chi1 = math.copysign(abs(e1) ** pw + t1, e1) if e1 else 0.0
+            chi2 = math.copysign(abs(e2) ** pw + t2, e2) if e2 else 0.0
+            r = [1.0, *self.rbf.scalar(z2)]
+            pa, pb = self.psi[i]
+            comp1 = sum(map(mul, pa, r))
+            comp2 = sum(map(mul, pb, r))
+            corr1, corr2 = d1 * chi1 + comp1, d2 * chi2 + comp2
+            self.fault[i] = [-(a1 * e1 + corr1), -(a2 * e2 + corr2)]
+            # zhat' = A zhat + h u + G - alpha e - correction, inputs held over the sample
+            v1 = -a1 * e1 - corr1
+            v2 = self.kt_j * currents[i] - self.load_j * forces[i] - a2 * e2 - corr2
+            self.zhat[i] = [zh1 + self._phi01 * zh2 + self._gam00 * v1 + self._gam01 * v2,
+                            self._phi11 * zh2 + self._gam11 * v2]
+            ew1 = (e1 * w00 + e2 * w10) * ts * g1                # (e^T W Gamma) ts
+            ew2 = (e1 * w01 + e2 * w11) * ts * g2
+            self.psi[i] = [[p + x * ew1 for p, x in zip(pa, r)],  # noqa: B905 (hot loop)
+                           [p + x * ew2 for p, x in zip(pb, r)]]  # noqa: B905
+            self.e[i] = [e1, e2]
+            f2 = self.fault[i][1]
+            if tau > 0:
+                self.indicator[i] += ts * (abs(f2) - self.indicator[i] / tau)
+            else:
+                self.indicator[i] -= ts * f2
+
+    @property
+    def fault_estimate(self) -> list[float]:
+        """f_hat_2 per EMA, rad/s^2."""
+        return [self.fault[0][1], self.fault[1][1]]
+
+
+    @property
+    def speed_estimate(self) -> list[float]:
+        return [self.zhat[0][1], self.zhat[1][1]] if self.zhat else [0.0, 0.0]

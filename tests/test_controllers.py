@@ -1,0 +1,107 @@
+"""Controller parts on small fake plants (no mujoco), then the closed loop on the lab twin."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from controllers import AfodstControl, AfsmcControl, DesignModel, Measurements
+from controllers.afsmc import fuzzy_switch
+from controllers.allocation import allocation
+from controllers.dsc import DscGains, DynamicSurface
+from controllers.lmi import observer_matrix, satisfies, solve_observer_lmi
+from controllers.observer import FaultObserver, ObserverGains
+
+MODEL = DesignModel(torque_constant_n_m_a=1.92, motor_inertia_kg_m2=4e-5,
+                    motor_damping_n_m_s_rad=1e-3, transmission_m_rad=7.96e-5,
+                    ema_stiffness_n_m=2e6, sin_qx=math.sqrt(0.5), current_limit_a=3.0,
+                    sample_period_s=1e-3)
+
+
+def test_controllers_package_does_not_import_mujoco():
+    code = "import sys, controllers; print('mujoco' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "False"
+
+
+def test_lmi_solution_satisfies_theorem_1_and_check_detects_violation():
+    a = observer_matrix(MODEL.motor_inertia_kg_m2, MODEL.motor_damping_n_m_s_rad)
+    alpha = np.array([200.0, 300.0])
+    w = solve_observer_lmi(a, alpha, sigma=0.1)
+    assert satisfies(a, alpha, w, 0.1)
+    assert not satisfies(a, alpha, -w, 0.1)              # not positive definite
+    assert not satisfies(a, alpha, 1e5 * w, 0.1)         # W W / sigma^2 term dominates
+    with pytest.raises(ValueError, match="infeasible"):
+        solve_observer_lmi(a, np.array([-50.0, -50.0]), sigma=0.1)   # unstable error dynamics
+
+
+def _motor_sim(fault_accel: np.ndarray, steps: int, current=lambda k: 0.05 * np.sin(0.01 * k)):
+    """Two EMA motors of the observer's own model with an additive fault acceleration
+    (rad/s^2) on each; returns the observer after ``steps`` samples."""
+    obs = FaultObserver(MODEL, ObserverGains())
+    ts = MODEL.sample_period_s
+    kt_j = MODEL.torque_constant_n_m_a / MODEL.motor_inertia_kg_m2
+    b_j = MODEL.motor_damping_n_m_s_rad / MODEL.motor_inertia_kg_m2
+    z = np.zeros((2, 2))
+    sub = 20
+    history = []
+    for k in range(steps):
+        u = np.full(2, current(k))
+        obs.update(z[:, 0].copy(), z[:, 1].copy(), u, np.zeros(2))
+        history.append((list(obs.fault_estimate), list(obs.indicator)))
+        for _ in range(sub):                       # fine integration of the true motor
+            acc = kt_j * u - b_j * z[:, 1] + fault_accel
+            z[:, 1] += ts / sub * acc
+            z[:, 0] += ts / sub * z[:, 1]
+    return obs, history
+
+
+def test_observer_fault_estimate_converges_and_indicator_grows_on_faulty_side():
+    fault = np.array([0.0, -500.0])                # right EMA loses 500 rad/s^2 (0.02 N m)
+    obs, hist = _motor_sim(fault, 3000)
+    est = np.array([h[0] for h in hist[-500:]])
+    assert np.mean(est[:, 1]) == pytest.approx(-500.0, rel=0.05)
+    assert abs(np.mean(est[:, 0])) < 0.05 * 500
+    ind = np.array([h[1] for h in hist])
+    assert ind[-1, 1] > 20 * max(ind[-1, 0], 1e-9)
+    assert ind[-1, 1] > ind[1000, 1] > 0           # grows while the fault persists
+
+
+def test_allocation_mu_half_when_healthy_and_moves_to_healthy_side():
+    ref = 10.0
+    assert allocation([1.0, 1.0], ref) == pytest.approx(0.5)
+    assert allocation([30.0, 30.0], ref) == pytest.approx(0.5)      # common mode ignored
+    mus = [allocation([1.0, 1.0 + x], ref) for x in (0, 5, 10, 20, 40)]
+    assert all(b > a for a, b in zip(mus[:3], mus[1:4], strict=True))  # right worse -> left more
+    assert mus[4] >= mus[3]                                   # saturated beyond 'large'
+    assert mus[-1] > 0.9 and mus[-1] <= 1.0
+    assert allocation([41.0, 1.0], ref) == pytest.approx(1 - mus[-1])   # symmetric rule table
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.3, 0.5, 0.77, 1.0])
+def test_step1_allocation_preserves_x(mu):
+    dsc = DynamicSurface(MODEL, DscGains())
+    z3d = dsc.virtual_speeds(0.37, np.array([1e-4, -2e-4]), mu)
+    assert MODEL.transmission_m_rad * (z3d[0] - z3d[1]) == pytest.approx(dsc.x, rel=1e-12)
+    assert z3d[0] == pytest.approx(mu * dsc.x / MODEL.transmission_m_rad)
+
+
+def test_fuzzy_switch_is_a_smooth_odd_bounded_sign():
+    xs = np.linspace(-3, 3, 61)
+    ys = np.array([fuzzy_switch(x) for x in xs])
+    np.testing.assert_allclose(ys, -ys[::-1], atol=1e-12)
+    assert np.all(np.diff(ys) >= -1e-12) and abs(ys).max() <= 1.0
+    assert fuzzy_switch(0.0) == 0.0 and fuzzy_switch(1.0) > 0.7
+
+
+def test_controllers_return_bounded_currents_on_random_measurements():
+    rng = np.random.default_rng(3)
+    for ctl in (AfodstControl(MODEL), AfsmcControl(MODEL)):
+        for _ in range(200):
+            y = Measurements.view(rng.normal(size=(7, 2)) * [[1], [1], [10], [1e-4], [1e-3],
+                                                              [10], [0.1]])
+            u = ctl.step(0.0, y)
+            assert u.shape == (2,) and np.all(np.abs(u) <= MODEL.current_limit_a)

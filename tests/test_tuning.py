@@ -1,0 +1,56 @@
+"""The fair tuning procedure and the gains files it writes."""
+
+import json
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from twin import tuning
+from twin.cli import main
+from twin.rollout import make_controller
+
+
+def test_candidates_are_reproducible_and_inside_the_box():
+    a, b = tuning.candidates("afsmc", 8), tuning.candidates("afsmc", 8)
+    assert a == b
+    for point in a:
+        for path, (lo, hi) in tuning.SPACES["afsmc"].items():
+            assert lo <= point[path] <= hi
+    assert len({tuple(p.values()) for p in a}) == 8
+
+
+def test_same_budget_and_number_of_gains_for_every_controller():
+    assert {len(space) for space in tuning.SPACES.values()} == {4}
+
+
+def test_nested_gain_paths():
+    g = tuning._with_point(tuning.base_gains("afodst"), {"dsc.sigma1": 12.5})
+    assert g.dsc.sigma1 == 12.5 and g.observer == tuning.base_gains("afodst").observer
+
+
+def test_tiny_budget_improves_on_the_starting_point(tmp_path):
+    with ThreadPoolExecutor(max_workers=1) as ex:
+        res = tuning.tune("pid", budget=4, executor=ex)
+    assert math.isfinite(res["objective_rms_n"])
+    assert res["objective_rms_n"] < res["start_objective_rms_n"]
+    # the stored gains reproduce the scored objective
+    out = tmp_path / "gains.json"
+    tuning.save({"pid": res}, "test", out)
+    from controllers.tuned import gains_from_file
+    g = gains_from_file("pid", out)
+    assert tuning.objective("pid", g, tuning.PRESETS["lab"]) == pytest.approx(
+        res["objective_rms_n"], rel=1e-12)
+
+
+def test_run_accepts_a_gains_file(tmp_path, capsys):
+    out = tmp_path / "g.json"
+    gains = tuning._with_point(tuning.base_gains("pid"), {"kp_tension": 1.25})
+    import dataclasses
+    out.write_text(json.dumps({"controllers": {"pid": {"gains": dataclasses.asdict(gains)}}}))
+    c = make_controller("pid", tuning.PRESETS["lab"], str(out))
+    assert c.g.kp_tension == 1.25
+    assert main(["run", "--controller", "afsmc", "--duration", "0.2", "--gains", str(out)]) == 2
+    assert "--gains" in capsys.readouterr().err
+    assert main(["run", "--controller", "pid", "--duration", "0.2", "--gains",
+                 str(tmp_path / "missing.json")]) == 2

@@ -1,0 +1,185 @@
+"""The paper's Table 2 on the twin: conditions 1-4 x controllers pid, afsmc, afodst on the lab
+preset (seed 0, 12 s, tuned gains unchanged across conditions), with the paper's values side
+by side and figures in the spirit of its Figs 7-10."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twin.faults import PAPER_WINDOWS, condition_faults
+from twin.params import PRESETS
+from twin.rollout import Rollout, make_controller, simulate
+
+CONTROLLERS = ("pid", "afsmc", "afodst")
+CONDITIONS = (1, 2, 3, 4)
+# paper Table 2 (N): condition -> controller -> ("RMSE" [a root-sum-square], MAE [maximum])
+PAPER = {1: {"afsmc": (20.062, 0.927), "afodst": (18.171, 0.833)},
+         2: {"afsmc": (22.858, 0.997), "afodst": (18.239, 0.803)},
+         3: {"afsmc": (27.374, 1.180), "afodst": (17.938, 0.847)},
+         4: {"afsmc": (66.527, 2.802), "afodst": (21.399, 1.015)}}
+PAPER_MAX_RATIO_NO_FAULT = {"afsmc": 0.0522, "afodst": 0.0474}
+
+
+def _one(args: tuple[str, int, int, float]) -> Rollout:
+    name, condition, seed, duration = args
+    p = PRESETS["lab"]
+    meta = {"preset": "lab", "controller": name, "plant": "mujoco", "condition": condition,
+            "seed": seed, "duration_s": duration, "control_period_s": p.control_period_s}
+    return simulate(p, make_controller(name, p), condition_faults(condition, duration),
+                    duration, seed, meta)
+
+
+def run_table2(seed: int = 0, duration_s: float = 12.0, workers: int = 2,
+               progress: Callable[[], None] | None = None
+               ) -> tuple[list[dict[str, Any]], dict[tuple[int, str], Rollout]]:
+    jobs = [(c, k, seed, duration_s) for k in CONDITIONS for c in CONTROLLERS]
+    runs: dict[tuple[int, str], Rollout] = {}
+    with ProcessPoolExecutor(max_workers=workers) as ex:
+        for (name, k, _, _), r in zip(jobs, ex.map(_one, jobs), strict=True):
+            runs[k, name] = r
+            if progress:
+                progress()
+    rows = [{"condition": k, "controller": c, **runs[k, c].metrics()}
+            for k in CONDITIONS for c in CONTROLLERS]
+    return rows, runs
+
+
+def shape_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """What must reproduce (SPEC Sec. 6), checked on the rows."""
+    by = {(r["condition"], r["controller"]): r for r in rows}
+    out: dict[str, Any] = {}
+    for c in ("afsmc", "afodst", "pid"):
+        out[f"{c}_rss_growth_1_to_4"] = by[4, c]["rss_n"] / by[1, c]["rss_n"]
+        out[f"{c}_max_growth_1_to_4"] = by[4, c]["max_abs_n"] / by[1, c]["max_abs_n"]
+    out["paper_afsmc_growth"] = (66.527 / 20.062, 2.802 / 0.927)
+    out["paper_afodst_growth"] = (21.399 / 18.171, 1.015 / 0.833)
+    out["afodst_no_worse_than_afsmc"] = {
+        k: bool(by[k, "afodst"]["rms_n"] <= by[k, "afsmc"]["rms_n"] and
+                by[k, "afodst"]["max_abs_n"] <= by[k, "afsmc"]["max_abs_n"])
+        for k in CONDITIONS}
+    out["afodst_within_band"] = {k: by[k, "afodst"]["within_regulation"] for k in CONDITIONS}
+    return out
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    lines = ["| condition | controller | rms (N) | rss (N) | max abs (N) | max ratio | in band "
+             "| paper RMSE* (N) | paper MAE (N) |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        paper = PAPER[r["condition"]].get(r["controller"])
+        pr = f"{paper[0]:.3f} | {paper[1]:.3f}" if paper else "- | -"
+        lines.append(f"| {r['condition']} | {r['controller']} | {r['rms_n']:.4f} | "
+                     f"{r['rss_n']:.3f} | {r['max_abs_n']:.4f} | {100 * r['max_ratio']:.2f} % | "
+                     f"{'yes' if r['within_regulation'] else 'NO'} | {pr} |")
+    s = shape_summary(rows)
+    lines += ["", "*The paper's \"RMSE\" column fits a root-sum-square over ~12 000 samples "
+              "(SPEC Sec. 6): compare it with rss.", "",
+              f"Growth from condition 1 to 4 (rss, max): AFSMC x{s['afsmc_rss_growth_1_to_4']:.2f}"
+              f", x{s['afsmc_max_growth_1_to_4']:.2f} (paper x3.32, x3.02); AFODST "
+              f"x{s['afodst_rss_growth_1_to_4']:.2f}, x{s['afodst_max_growth_1_to_4']:.2f} "
+              f"(paper x1.18, x1.22); PID x{s['pid_rss_growth_1_to_4']:.2f}, "
+              f"x{s['pid_max_growth_1_to_4']:.2f}.",
+              "AFODST no worse than AFSMC (rms and max): " +
+              ", ".join(f"condition {k}: {'yes' if v else 'no'}"
+                        for k, v in s["afodst_no_worse_than_afsmc"].items()) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def _shade(ax) -> None:
+    for a, b in PAPER_WINDOWS:
+        ax.axvspan(a, b, color="0.85", zorder=0)
+
+
+def figures(runs: dict[tuple[int, str], Rollout], out_dir: str) -> list[str]:
+    """PNG figures in the spirit of the paper's Figs 7-10; returns the paths written."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    colours = {"pid": "tab:gray", "afsmc": "tab:blue", "afodst": "tab:red"}
+
+    def d_f(r: Rollout) -> np.ndarray:
+        return r.tension_n[:, 0] - r.tension_n[:, 1]
+
+    # Fig. 7: no faults
+    fig, ax = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+    for j, c in enumerate(("afsmc", "afodst")):
+        r = runs[1, c]
+        ax[0, j].plot(r.time_s, r.tension_n[:, 0], label="left")
+        ax[0, j].plot(r.time_s, r.tension_n[:, 1], label="right")
+        ax[0, j].set(title=f"rope tension, {c.upper()}", ylabel="N")
+        ax[0, j].legend()
+    for c in CONTROLLERS:
+        r = runs[1, c]
+        ax[1, 0].plot(r.time_s, d_f(r), color=colours[c], label=c, lw=0.8)
+        ax[1, 1].plot(r.time_s, 100 * d_f(r) / r.tension_n.mean(axis=1), color=colours[c],
+                      label=c, lw=0.8)
+    ax[1, 1].axhline(10, color="k", ls="--")
+    ax[1, 1].axhline(-10, color="k", ls="--")
+    ax[1, 0].set(title="tension difference", ylabel="N", xlabel="t (s)")
+    ax[1, 1].set(title="difference / mean tension (+-10 % band)", ylabel="%", xlabel="t (s)")
+    ax[1, 0].legend()
+    fig.suptitle("Condition 1: no faults (cf. paper Fig. 7)")
+    fig.tight_layout()
+    paths.append(str(out / "fig7_no_faults.png"))
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    # Figs. 8 and 10: fault conditions per controller
+    for c, num in (("afsmc", 8), ("afodst", 10), ("pid", "8b")):
+        fig, ax = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+        for j, k in enumerate((2, 3, 4)):
+            a = ax.flat[j]
+            r = runs[k, c]
+            _shade(a)
+            a.plot(r.time_s, r.tension_n[:, 0], label="left")
+            a.plot(r.time_s, r.tension_n[:, 1], label="right")
+            a.set(title=f"condition {k}", ylabel="N")
+            a.legend()
+            ax[1, 1].plot(r.time_s, d_f(r), lw=0.8, label=f"condition {k}")
+        _shade(ax[1, 1])
+        ax[1, 1].set(title="tension difference", ylabel="N", xlabel="t (s)")
+        ax[1, 1].legend()
+        fig.suptitle(f"{c.upper()} under right-EMA faults (shaded), cf. paper Fig. {num}")
+        fig.tight_layout()
+        paths.append(str(out / f"fig{num}_{c}_faults.png"))
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+
+    # Fig. 9: observer and allocation of AFODST
+    fig, ax = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
+    for k in (2, 3, 4):
+        r = runs[k, "afodst"]
+        tel = r.telemetry
+        for i, side in enumerate(("left", "right")):
+            if k == 4:
+                ax[0, i].plot(r.time_s, r.motor_speed_rad_s[:, i], label="measured", lw=0.8)
+                ax[0, i].plot(r.time_s, tel["speed_estimate"][:, i], "--", label="estimated",
+                              lw=0.8)
+                ax[0, i].set(title=f"{side} EMA speed, condition 4", ylabel="rad/s")
+                ax[0, i].legend()
+            ax[1, i].plot(r.time_s, tel["fault_estimate"][:, i], lw=0.6,
+                          label=f"condition {k}")
+            ax[1, i].set(title=f"{side} fault estimate f_hat_2", ylabel="rad/s^2")
+        ax[2, 0].plot(r.time_s, tel["fault_indicator"][:, 1] - tel["fault_indicator"][:, 0],
+                      label=f"condition {k}")
+        ax[2, 1].plot(r.time_s, tel["allocation_mu"], label=f"condition {k}")
+    for a in ax.flat:
+        _shade(a)
+    ax[1, 1].legend()
+    ax[2, 0].set(title="fault indicator, right minus left", xlabel="t (s)")
+    ax[2, 1].set(title="allocation mu (left EMA's share)", xlabel="t (s)", ylim=(0, 1))
+    ax[2, 1].legend()
+    fig.suptitle("AFODST fault observer and fuzzy allocation (cf. paper Fig. 9)")
+    fig.tight_layout()
+    paths.append(str(out / "fig9_observer_allocation.png"))
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,176 @@
+"""Fair gain tuning: the same method and rollout budget for every controller, on condition 1
+(no faults) only. Conditions 2-4 then run with the gains unchanged.
+
+Method: a scrambled Sobol sample (scipy.stats.qmc) of ``budget`` points in a box of log-scaled
+gains around each controller's hand design (which is scored too, as the starting point), each point scored by one 12 s lab rollout on
+condition 1 with a tuning seed (1) that differs from the evaluation seed (0) of ``table2``;
+the best point wins. Objective: the worst rms of the tension difference (N) over the EMA torque
+constant at 0.5, 1 and 2 times nominal (the controller keeps its nominal design model): a
+symmetric 6 dB gain margin. A run that diverges or leaves the 10 % band scores infinity.
+Without the margin, nominal-only tuning picked gains at the edge of stability, which went
+unstable late in the hoist (short, stiff rope) once a fault changed the loop (measured: PID
+and AFSMC oscillating to > 100 N in conditions 2-4). Every controller gets the same budget and
+the same number of tuned gains (four). For AFODST the fault-indicator scale is set before the
+search from the healthy indicator level of the hand design's condition-1 run (no fault
+information is used) and kept for every candidate, so the stored gains are the ones scored.
+
+Reproduce the stored defaults with ``hoist-twin tune`` (controllers/tuned_gains.json).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import qmc
+
+from controllers import AfodstControl, AfodstGains, AfsmcControl, AfsmcGains, PidControl, PidGains
+from controllers.tuned import GAINS_FILE  # noqa: E402
+from twin.errors import SimulationDiverged
+from twin.params import PRESETS, PlantParams
+from twin.rollout import design_model, simulate
+
+TUNING_SEED = 1
+DEFAULT_BUDGET = 64   # a power of two keeps the Sobol sample balanced
+
+# name -> (dataclass path, low, high); log-uniform
+SPACES: dict[str, dict[str, tuple[float, float]]] = {
+    "pid": {"kp_tension": (0.5, 50.0), "ki_tension": (2.0, 500.0),
+            "kd_tension": (1e-4, 0.2), "speed_bandwidth_hz": (10.0, 150.0)},
+    "afsmc": {"k_af": (0.5, 50.0), "surface_lambda": (1.0, 100.0),
+              "gamma": (0.1, 100.0), "speed_bandwidth_hz": (10.0, 150.0)},
+    "afodst": {"dsc.sigma1": (5.0, 500.0), "dsc.sigma2": (50.0, 2000.0),
+               "dsc.filter_time_s": (5e-4, 2e-2), "dsc.chi_a": (1.0, 500.0)},
+}
+
+
+def _set(gains: Any, path: str, value: float) -> Any:
+    head, _, rest = path.partition(".")
+    if rest:
+        return dataclasses.replace(gains, **{head: _set(getattr(gains, head), rest, value)})
+    return dataclasses.replace(gains, **{head: value})
+
+
+_LMI_W: dict[str, Any] = {}
+
+
+def base_gains(name: str) -> Any:
+    """The hand design: the starting point of the search box. For AFODST the observer's W of
+    the Theorem-1 LMI is solved once here (the observer gains are not tuned)."""
+    if name != "afodst":
+        return {"pid": PidGains, "afsmc": AfsmcGains}[name]()
+    g = AfodstGains()
+    if "w" not in _LMI_W:
+        from controllers.lmi import observer_matrix, solve_observer_lmi
+        p = PRESETS["lab"]
+        a = observer_matrix(p.motor_inertia_kg_m2, p.motor_damping_n_m_s_rad)
+        _LMI_W["w"] = solve_observer_lmi(a, np.array(g.observer.alpha), g.observer.sigma)
+    return dataclasses.replace(g, lmi_w=tuple(map(tuple, _LMI_W["w"].tolist())))
+
+
+def build(name: str, p: PlantParams, gains: Any):
+    cls = {"pid": PidControl, "afsmc": AfsmcControl, "afodst": AfodstControl}[name]
+    return cls(design_model(p), gains)
+
+
+GAIN_MARGIN_FACTORS = (1.0, 0.5, 2.0)
+
+
+def objective(name: str, gains: Any, p: PlantParams, seed: int = TUNING_SEED,
+              duration_s: float = 12.0) -> float:
+    """Worst rms of dF on condition 1 over the torque-constant factors; inf if any run
+    diverges or leaves the 10 % band."""
+    worst = 0.0
+    for factor in GAIN_MARGIN_FACTORS:
+        plant = p.replace(motor_flux_wb=p.motor_flux_wb * factor)
+        try:
+            r = simulate(plant, build(name, p, gains), [], duration_s, seed)
+        except (SimulationDiverged, ValueError, FloatingPointError):
+            return math.inf
+        m = r.metrics()
+        if not (math.isfinite(m["rms_n"]) and m["within_regulation"]):
+            return math.inf
+        worst = max(worst, m["rms_n"])
+    return worst
+
+
+def healthy_indicator_level(gains: AfodstGains, p: PlantParams) -> float:
+    """Mean fault indicator of a condition-1 run (after the first 2 s), rad/s."""
+    r = simulate(p, build("afodst", p, gains), [], 12.0, TUNING_SEED)
+    return float(np.nanmean(r.telemetry["fault_indicator"][2000:]))
+
+
+def _with_point(base: Any, point: dict[str, float]) -> Any:
+    for path, value in point.items():
+        base = _set(base, path, value)
+    return base
+
+
+def _evaluate(args: tuple[str, Any, dict, str]) -> float:
+    name, base, point, preset = args
+    return objective(name, _with_point(base, point), PRESETS[preset])
+
+
+def candidates(name: str, budget: int, seed: int = 0) -> list[dict[str, float]]:
+    space = SPACES[name]
+    sobol = qmc.Sobol(d=len(space), scramble=True, seed=seed)
+    u = sobol.random(budget)
+    out = []
+    for row in u:
+        point = {}
+        for x, (path, (lo, hi)) in zip(row, space.items(), strict=True):
+            point[path] = float(math.exp(math.log(lo) + x * (math.log(hi) - math.log(lo))))
+        out.append(point)
+    return out
+
+
+def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
+         executor: Executor | None = None,
+         progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Tune one controller; returns {'gains', 'objective_rms_n', 'budget', ...}."""
+    points = candidates(name, budget)
+    base = base_gains(name)
+    result: dict[str, Any] = {}
+    if name == "afodst":
+        ref = healthy_indicator_level(base, PRESETS[preset])
+        base = dataclasses.replace(base, indicator_ref=ref)
+        result["indicator_ref"] = ref
+    own = executor is None
+    ex = executor or ProcessPoolExecutor(max_workers=2)
+    points = [{}] + points          # the starting point (hand design) is scored too
+    try:
+        scores = []
+        jobs = [(name, base, pt, preset) for pt in points]
+        for i, s in enumerate(ex.map(_evaluate, jobs)):
+            scores.append(s)
+            if progress and i > 0:
+                progress(i, budget)
+    finally:
+        if own:
+            ex.shutdown()
+    best = int(np.argmin(scores))
+    gains = _with_point(base, points[best])
+    result.update({"objective_rms_n": scores[best], "start_objective_rms_n": scores[0],
+                   "budget": budget, "finite": int(np.isfinite(scores[1:]).sum()),
+                   "tuned": points[best], "gains": dataclasses.asdict(gains)})
+    return result
+
+
+def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> None:
+    """Store tuned gains (merged with those of other controllers already in ``path``), each
+    with the command that produced it. ``run --gains FILE`` reads the same format."""
+    results = {name: {**res, "command": command} for name, res in results.items()}
+    data = {"method": __doc__.split("\n\n")[1].replace("\n", " "),
+            "tuning_seed": TUNING_SEED, "controllers": results}
+    if path.exists():
+        old = json.loads(path.read_text()).get("controllers", {})
+        data["controllers"] = {**old, **results}
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    from controllers.tuned import _stored
+    _stored.cache_clear()
