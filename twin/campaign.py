@@ -1,0 +1,621 @@
+"""Fault campaigns: a grid of single-fault rollouts, fault kind x side x magnitude x onset time
+x conveyance load, for each controller, run on any ``concurrent.futures.Executor``.
+
+Each case injects one fault of a fixed window length (``window_s``) starting at its onset, on
+one EMA, into a run of ``duration_s`` seconds of the preset's hoisting profile; the load scales
+the preset's ``skip_mass_kg`` (conveyance plus payload). A case's seed comes from the campaign
+seed and the case's identity alone (:func:`twin.executors.case_seed`), so a case gives the same
+numbers on a process pool, on a Dask cluster, alone or in any grid.
+
+The table has one row per case. Rows are appended and flushed as cases finish, so an
+interrupted campaign keeps what it finished, and a rerun on the same CSV (``--resume``, the
+default when the file exists) runs only the missing cases. A diverged rollout is a row with
+``within_regulation`` false and the error text, not a failure of the campaign.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import hashlib
+import io
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, Future, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from twin.errors import BadInput, SimulationDiverged
+from twin.executors import SIMULATION_LOCK, case_seed, make_executor
+from twin.faults import ACTUATORS, KINDS, Fault
+from twin.metrics import REGULATION_LIMIT
+from twin.params import PRESETS
+
+CONTROLLER_CHOICES = ("none", "pid", "afsmc", "afodst")
+DEFAULT_CONTROLLERS = ("pid", "afsmc", "afodst")
+# per kind, in its valid range (twin.faults): efficiency z_mulf [0, 1] (the paper's conditions
+# 2-4 use 0.3, 0.6, 1.0), resistance z_addf in N m (the paper's 0.1), transmission loss
+# [0, 1); stuck has no magnitude.
+DEFAULT_MAGNITUDES: dict[str, tuple[float, ...]] = {
+    "efficiency": (0.3, 0.6, 1.0),
+    "resistance": (0.05, 0.1, 0.2),
+    "transmission": (0.1, 0.3, 0.5),
+    "stuck": (0.0,),
+}
+# lab profile: accelerate 0.5-1.5 s, cruise to 10.5 s, decelerate to 11.5 s; the four onsets
+# put a 1.5 s window across the end of acceleration, twice in the cruise, and over braking.
+DEFAULT_ONSETS = (1.0, 4.0, 7.0, 10.0)
+DEFAULT_LOADS = (1.0,)
+DEFAULT_WINDOW_S = 1.5
+DEFAULT_DURATION_S = 12.0
+DEFAULT_CSV = "campaign.csv"
+
+COLUMNS = ("preset", "duration_s", "window_s", "controller", "kind", "side", "magnitude",
+           "onset_s", "load_factor", "skip_mass_kg", "seed", "gains_id", "rms_n", "rss_n",
+           "max_abs_n", "max_ratio", "within_regulation", "wall_s", "error")
+METRICS = ("rms_n", "rss_n", "max_abs_n", "max_ratio", "within_regulation")
+_FLOATS = ("duration_s", "window_s", "magnitude", "onset_s", "load_factor", "skip_mass_kg",
+           "rms_n", "rss_n", "max_abs_n", "max_ratio", "wall_s")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One rollout of the grid: ``controller`` against one fault."""
+
+    controller: str
+    kind: str
+    side: str
+    magnitude: float
+    onset_s: float
+    load_factor: float
+
+    @property
+    def identity(self) -> str:
+        """What the case's seed is derived from (floats by their exact repr)."""
+        return (f"{self.controller}|{self.kind}|{self.side}|{self.magnitude!r}|"
+                f"{self.onset_s!r}|{self.load_factor!r}")
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """The grid and the run settings shared by every case."""
+
+    preset: str = "lab"
+    duration_s: float = DEFAULT_DURATION_S
+    window_s: float = DEFAULT_WINDOW_S
+    seed: int = 0
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
+    kinds: tuple[str, ...] = KINDS
+    sides: tuple[str, ...] = ACTUATORS
+    magnitudes: dict[str, tuple[float, ...]] = field(
+        default_factory=lambda: dict(DEFAULT_MAGNITUDES))
+    onsets_s: tuple[float, ...] = DEFAULT_ONSETS
+    loads: tuple[float, ...] = DEFAULT_LOADS
+
+    def __post_init__(self) -> None:
+        # numbers as floats, so that 1 and 1.0 name the same case (and give the same seed)
+        put = object.__setattr__
+        for name in ("controllers", "kinds", "sides"):
+            put(self, name, tuple(getattr(self, name)))
+        put(self, "onsets_s", tuple(map(float, self.onsets_s)))
+        put(self, "loads", tuple(map(float, self.loads)))
+        put(self, "magnitudes", {k: tuple(map(float, v)) for k, v in self.magnitudes.items()})
+        put(self, "duration_s", float(self.duration_s))
+        put(self, "window_s", float(self.window_s))
+
+    def cases(self) -> list[Case]:
+        """The grid in a fixed order: controller, kind, side, magnitude, onset, load."""
+        return [Case(c, k, s, m, t, w) for c in self.controllers for k in self.kinds
+                for s in self.sides for m in self.magnitudes[k] for t in self.onsets_s
+                for w in self.loads]
+
+    def seed_of(self, case: Case) -> int:
+        return case_seed(self.seed, case.identity)
+
+    def fault(self, case: Case) -> Fault:
+        return Fault(case.side, case.kind, case.magnitude, case.onset_s,
+                     case.onset_s + self.window_s)
+
+    def validate(self) -> None:
+        """Every case's fault is valid; a bad value names the flag that set it."""
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise BadInput("--seed", f"must be an integer >= 0 (got {self.seed!r})")
+        if self.preset not in PRESETS:
+            raise BadInput("--preset", f"must be one of {', '.join(PRESETS)} "
+                                       f"(got {self.preset!r})")
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise BadInput("--duration", f"must be > 0 s (got {self.duration_s!r})")
+        if not (math.isfinite(self.window_s) and 0 < self.window_s <= self.duration_s):
+            raise BadInput("--window", f"must be in (0, duration] s (got {self.window_s!r})")
+        for flag, values in (("--controllers", self.controllers), ("--kinds", self.kinds),
+                             ("--sides", self.sides), ("--onsets", self.onsets_s),
+                             ("--loads", self.loads)):
+            if not values:
+                raise BadInput(flag, "needs at least one value")
+            if len(set(values)) != len(values):
+                raise BadInput(flag, f"lists a value twice ({', '.join(map(str, values))})")
+        for flag, values, allowed in (("--controllers", self.controllers, CONTROLLER_CHOICES),
+                                      ("--kinds", self.kinds, KINDS),
+                                      ("--sides", self.sides, ACTUATORS)):
+            for v in values:
+                if v not in allowed:
+                    raise BadInput(flag, f"{v!r} is not one of {', '.join(allowed)}")
+        for t in self.onsets_s:
+            if not (math.isfinite(t) and 0 <= t and t + self.window_s <= self.duration_s):
+                raise BadInput("--onsets", f"onset {t:g} s: the {self.window_s:g} s window must "
+                                           f"lie inside the {self.duration_s:g} s run")
+        for w in self.loads:
+            if not (math.isfinite(w) and w > 0):
+                raise BadInput("--loads", f"load factors must be > 0 (got {w!r})")
+        for k in self.kinds:
+            mags = self.magnitudes.get(k, ())
+            if not mags:
+                raise BadInput("--magnitudes", f"no magnitudes for kind {k}")
+            if len(set(mags)) != len(mags):
+                raise BadInput("--magnitudes", f"{k} lists a magnitude twice")
+            for m in mags:
+                try:
+                    Fault("left", k, m, 0.0, 1.0).validate(1.0, key="fault")
+                except BadInput as e:
+                    raise BadInput("--magnitudes", f"{k} {m!r}: {e}") from None
+
+    def describe(self) -> dict[str, Any]:
+        return {"preset": self.preset, "duration_s": self.duration_s,
+                "window_s": self.window_s, "seed": self.seed,
+                "controllers": list(self.controllers), "kinds": list(self.kinds),
+                "sides": list(self.sides),
+                "magnitudes": {k: list(self.magnitudes[k]) for k in self.kinds},
+                "onsets_s": list(self.onsets_s), "loads": list(self.loads),
+                "cases": len(self.cases())}
+
+
+# --- one case -------------------------------------------------------------------------------
+
+def resolve_gains(spec: CampaignSpec) -> dict[str, Any]:
+    """Each controller's gains as ``make_controller`` finds them now (the stored tuned gains,
+    else the hand design; None for ``none``). They travel with every task, so all cases use
+    the same gains wherever they run, even if the gains file changes or differs on a worker."""
+    from twin.rollout import make_controller
+
+    return {c: getattr(make_controller(c, PRESETS[spec.preset]), "g", None)
+            for c in spec.controllers}
+
+
+def gains_id(gains: Any) -> str:
+    """A short fingerprint of a gain set ("-" for none): rows of other gains are not reused."""
+    if gains is None:
+        return "-"
+    data = dataclasses.asdict(gains) if dataclasses.is_dataclass(gains) else gains
+    text = json.dumps(data, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+Task = tuple[CampaignSpec, Case, Any]
+
+
+def run_case(task: Task) -> dict[str, Any]:
+    """Run one case (in a worker) with the given gains and return its table row."""
+    from controllers import CONTROLLERS
+    from twin.rollout import design_model, make_controller, simulate
+
+    spec, case, gains = task
+    base = PRESETS[spec.preset]
+    p = base.replace(skip_mass_kg=base.skip_mass_kg * case.load_factor) \
+        if case.load_factor != 1.0 else base
+    seed = spec.seed_of(case)
+    row = _row_head(spec, case, seed, p.skip_mass_kg, gains_id(gains))
+    t0 = time.perf_counter()
+    with SIMULATION_LOCK:
+        try:
+            controller = make_controller(case.controller, p) if gains is None else \
+                CONTROLLERS[case.controller](design_model(p), gains)
+            r = simulate(p, controller, [spec.fault(case)], spec.duration_s, seed)
+            row.update(r.metrics())
+        except (SimulationDiverged, ArithmeticError) as e:
+            row.update({m: math.nan for m in METRICS}, within_regulation=False,
+                       error=str(e) or type(e).__name__)
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+def _row_head(spec: CampaignSpec, case: Case, seed: int, skip_mass_kg: float,
+              gains: str) -> dict[str, Any]:
+    return {"preset": spec.preset, "duration_s": spec.duration_s, "window_s": spec.window_s,
+            "controller": case.controller, "kind": case.kind, "side": case.side,
+            "magnitude": case.magnitude, "onset_s": case.onset_s,
+            "load_factor": case.load_factor, "skip_mass_kg": skip_mass_kg, "seed": seed,
+            "gains_id": gains, "error": ""}
+
+
+def row_key(row: dict[str, Any]) -> tuple:
+    """What makes a row the result of one case of one campaign."""
+    return (row["preset"], row["duration_s"], row["window_s"], row["controller"], row["kind"],
+            row["side"], row["magnitude"], row["onset_s"], row["load_factor"], row["seed"],
+            row["gains_id"])
+
+
+def case_key(spec: CampaignSpec, case: Case, gains: str) -> tuple:
+    return row_key(_row_head(spec, case, spec.seed_of(case), math.nan, gains))
+
+
+# --- the table on disk ------------------------------------------------------------------------
+
+def _cell(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)     # repr round-trips exactly
+    return str(v)
+
+
+def _csv_line(row: dict[str, Any]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([_cell(row[c]) for c in COLUMNS])
+    return buf.getvalue()
+
+
+def _parse(raw: dict[str, str]) -> dict[str, Any]:
+    row: dict[str, Any] = dict(raw)
+    for c in _FLOATS:
+        row[c] = float(raw[c]) if raw[c] != "" else math.nan
+    row["seed"] = int(raw["seed"])
+    if raw["within_regulation"] not in ("true", "false"):
+        raise ValueError(raw["within_regulation"])
+    row["within_regulation"] = raw["within_regulation"] == "true"
+    return row
+
+
+def read_table(path: str | Path) -> list[dict[str, Any]]:
+    """The complete rows of a campaign CSV; a row cut short by an interruption is dropped."""
+    text = Path(path).read_text()
+    if not text.strip():
+        return []
+    reader = csv.DictReader(io.StringIO(text))
+    if tuple(reader.fieldnames or ()) != COLUMNS:
+        raise BadInput("--csv", f"{path} is not a campaign table (its columns differ); "
+                                "use another file or --no-resume")
+    lines = text.endswith("\n")
+    raws = list(reader)
+    rows = []
+    for i, raw in enumerate(raws):
+        if i == len(raws) - 1 and not lines:
+            break                           # the last line was being written
+        try:
+            if None in raw or any(raw[c] is None for c in COLUMNS):
+                continue
+            rows.append(_parse(raw))
+        except ValueError:
+            continue
+    return rows
+
+
+def write_table(path: str | Path, rows: Iterable[dict[str, Any]]) -> None:
+    """Replace the CSV at once (a temporary file renamed over it)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w") as f:
+        f.write(",".join(COLUMNS) + "\n")
+        for row in rows:
+            f.write(_csv_line(row))
+    os.replace(tmp, path)
+
+
+# --- the campaign ---------------------------------------------------------------------------
+
+Runner = Callable[[Task], dict[str, Any]]
+
+
+def run_campaign(spec: CampaignSpec, executor: Executor, csv_path: str | Path | None = None,
+                 resume: bool = True, runner: Runner | None = None,
+                 progress: Callable[[int, int], None] | None = None,
+                 note: Callable[[str], None] | None = None,
+                 gains: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Run the grid's missing cases on ``executor`` (each through ``runner``, by default
+    :func:`run_case`) with each controller's ``gains`` (default :func:`resolve_gains`) and
+    return one row per case, in grid order.
+
+    With ``csv_path`` finished rows are appended as they come; with ``resume`` the rows
+    already in that file are reused (not run again). At the end the file holds the grid's rows
+    in grid order, followed by any rows of other grids it held."""
+    spec.validate()
+    runner = runner or run_case
+    gains = resolve_gains(spec) if gains is None else gains
+    ids = {c: gains_id(gains[c]) for c in spec.controllers}
+    cases = spec.cases()
+    keys = [case_key(spec, c, ids[c.controller]) for c in cases]
+    wanted = set(keys)
+    done: dict[tuple, dict[str, Any]] = {}
+    others: list[dict[str, Any]] = []
+    path = Path(csv_path) if csv_path is not None else None
+    if path is not None and resume and path.exists():
+        for row in read_table(path):
+            k = row_key(row)
+            if k in wanted:
+                done[k] = row
+            else:
+                others.append(row)
+        if others and note:
+            note(f"{len(others)} row(s) in {path} belong to another grid, seed or gain set: "
+                 "kept, not summarised")
+    if path is not None:
+        write_table(path, [*done.values(), *others])     # drops a half-written last line
+    todo = [(c, k) for c, k in zip(cases, keys, strict=True) if k not in done]
+    if progress:
+        progress(len(cases) - len(todo), len(cases))
+    sink = path.open("a") if path is not None else None
+
+    def keep(fut: Future) -> None:
+        row = fut.result()
+        done[futures[fut]] = row
+        if sink is not None:
+            sink.write(_csv_line(row))
+            sink.flush()
+        if progress:
+            progress(1, len(cases))
+
+    futures = {executor.submit(runner, (spec, c, gains[c.controller])): k for c, k in todo}
+    try:
+        for fut in as_completed(futures):
+            keep(fut)
+    finally:
+        # interrupted (or a case failed): start nothing new, keep every case that finished
+        for fut in futures:
+            fut.cancel()
+        for fut in futures:
+            if (futures[fut] not in done and fut.done() and not fut.cancelled()
+                    and fut.exception() is None):
+                keep(fut)
+        if sink is not None:
+            sink.close()
+    rows = [done[k] for k in keys]
+    if path is not None:
+        write_table(path, [*rows, *others])
+    return rows
+
+
+def summarize(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per controller: cases, how many stayed within the 10 % band (and the fraction), how
+    many diverged, and the worst max |dF|/F_avg of the runs that did not diverge."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        s = out.setdefault(r["controller"], {"cases": 0, "within_band": 0, "diverged": 0,
+                                             "worst_max_ratio": None})
+        s["cases"] += 1
+        s["within_band"] += bool(r["within_regulation"])
+        if r["error"]:
+            s["diverged"] += 1
+        elif s["worst_max_ratio"] is None or r["max_ratio"] > s["worst_max_ratio"]:
+            s["worst_max_ratio"] = r["max_ratio"]
+    for s in out.values():
+        s["fraction_within_band"] = s["within_band"] / s["cases"]
+    return out
+
+
+def summary_text(summary: dict[str, dict[str, Any]]) -> str:
+    lines = [f"fraction of cases kept within the {100 * REGULATION_LIMIT:.0f} % band "
+             "(max |dF|/F_avg):"]
+    for name, s in summary.items():
+        worst = "-" if s["worst_max_ratio"] is None else f"{100 * s['worst_max_ratio']:.2f} %"
+        lines.append(f"  {name:<7} {s['within_band']:4d}/{s['cases']:<4d} "
+                     f"{100 * s['fraction_within_band']:6.1f} %   worst {worst:>9}   "
+                     f"diverged {s['diverged']}")
+    return "\n".join(lines)
+
+
+def _json_value(v: Any) -> Any:
+    """JSON has no NaN or infinity: a value that did not come out (or is unbounded) is null."""
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def _json_row(row: dict[str, Any]) -> dict[str, Any]:
+    return {c: _json_value(row[c]) for c in COLUMNS}
+
+
+def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path) -> list[str]:
+    """Heat maps of max |dF|/F_avg over magnitude (rows) and onset (columns): one figure per
+    faulty side and load, one panel per controller (row) and fault kind (column). Green is
+    inside the 10 % band, yellow at its edge, red outside (the colour saturates at 3x the
+    limit; the cell text gives the value in %); a diverged case is black. Returns the paths
+    written."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.colors import TwoSlopeNorm
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    by = {(r["controller"], r["kind"], r["side"], r["magnitude"], r["onset_s"],
+           r["load_factor"]): r for r in rows}
+    limit = 100 * REGULATION_LIMIT
+    # saturate well past the limit, so that the band edge, not the worst case, sets the scale
+    norm = TwoSlopeNorm(vmin=0.0, vcenter=limit, vmax=3 * limit)
+    cmap = plt.get_cmap("RdYlGn_r").with_extremes(bad="black")
+    paths = []
+    nc, nk = len(spec.controllers), len(spec.kinds)
+    for side in spec.sides:
+        for load in spec.loads:
+            fig, axes = plt.subplots(nc, nk, figsize=(3.2 * nk + 1.2, 2.4 * nc + 0.8),
+                                     squeeze=False, layout="constrained")
+            image = None
+            for i, c in enumerate(spec.controllers):
+                for j, k in enumerate(spec.kinds):
+                    ax = axes[i, j]
+                    mags = spec.magnitudes[k]
+                    grid = 100 * np.array([[by[c, k, side, m, t, load]["max_ratio"]
+                                            for t in spec.onsets_s] for m in mags])
+                    image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", cmap=cmap,
+                                      norm=norm, aspect="auto")
+                    for (a, b), v in np.ndenumerate(grid):
+                        ax.text(b, a, "div" if not math.isfinite(v) else f"{v:.1f}",
+                                ha="center", va="center", fontsize=7,
+                                color="white" if not math.isfinite(v) else "black")
+                    ax.set_xticks(range(len(spec.onsets_s)),
+                                  [f"{t:g}" for t in spec.onsets_s])
+                    unit = {"resistance": " (N m)"}.get(k, "")
+                    ax.set_yticks(range(len(mags)),
+                                  ["-" if k == "stuck" else f"{m:g}" for m in mags])
+                    if i == nc - 1:
+                        ax.set_xlabel("onset (s)")
+                    if j == 0:
+                        ax.set_ylabel(f"{c}\nmagnitude")
+                    ax.set_title(f"{c} / {k}{unit}", fontsize=9)
+            fig.colorbar(image, ax=axes, label="max |dF| / F_avg (%)", shrink=0.8,
+                         extend="max")
+            fig.suptitle(f"{spec.preset}: {side} EMA faults of {spec.window_s:g} s, load "
+                         f"x{load:g}, {spec.duration_s:g} s runs (10 % band at the colour "
+                         "midpoint)", fontsize=10)
+            paths.append(str(out / f"campaign_{side}_load{load:g}.png"))
+            fig.savefig(paths[-1], dpi=110)
+            plt.close(fig)
+    return paths
+
+
+# --- command line ---------------------------------------------------------------------------
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``hoist-twin campaign`` on the CLI's subparsers."""
+    ca = subparsers.add_parser(
+        "campaign", help="fault campaign: kind x side x magnitude x onset x load per controller",
+        description="One single-fault rollout per case of fault kind x side x magnitude x "
+                    "onset x load, for each controller: a table (CSV as cases finish, JSON), "
+                    "heat maps and the fraction of cases each controller keeps within the "
+                    "10 % band. Rerunning on the same CSV runs only the missing cases.")
+    ca.add_argument("--preset", choices=tuple(PRESETS), default="lab",
+                    help="parameter preset (default %(default)s)")
+    ca.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="LIST",
+                    help=f"comma-separated, of {', '.join(CONTROLLER_CHOICES)} "
+                         "(default %(default)s)")
+    ca.add_argument("--kinds", default=",".join(KINDS), metavar="LIST",
+                    help="fault kinds (default %(default)s)")
+    ca.add_argument("--sides", default=",".join(ACTUATORS), metavar="LIST",
+                    help="faulty EMA (default %(default)s)")
+    ca.add_argument("--magnitudes", action="append", metavar="[KIND=]LIST",
+                    help="magnitudes of one kind (KIND=v1,v2; repeatable) or, without KIND, "
+                         "of every kind but stuck; default " + "; ".join(
+                             f"{k}={','.join(f'{m:g}' for m in v)}"
+                             for k, v in DEFAULT_MAGNITUDES.items() if k != "stuck"))
+    ca.add_argument("--onsets", default=",".join(f"{t:g}" for t in DEFAULT_ONSETS),
+                    metavar="LIST", help="fault start times, s (default %(default)s)")
+    ca.add_argument("--loads", default=",".join(f"{w:g}" for w in DEFAULT_LOADS),
+                    metavar="LIST", help="conveyance load as factors of the preset's "
+                                         "skip_mass_kg (default %(default)s)")
+    ca.add_argument("--window", type=float, default=DEFAULT_WINDOW_S, metavar="S",
+                    help="fault window length, s (default %(default)s)")
+    ca.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, metavar="S",
+                    help="run length, s (default %(default)s)")
+    ca.add_argument("--seed", type=int, default=0, metavar="N",
+                    help="campaign seed; each case's seed derives from it and the case")
+    ca.add_argument("--workers", type=int, default=2, metavar="N",
+                    help="local worker processes, or LocalCluster workers (default 2)")
+    ca.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                    help="run on this Dask scheduler (pip install 'hoist-twin[dask]'); "
+                         "'local-cluster' starts one in-process")
+    ca.add_argument("--csv", default=DEFAULT_CSV, metavar="OUT.csv",
+                    help="the table, written as cases finish (default %(default)s)")
+    ca.add_argument("--json", metavar="OUT.json", help="table and summary ('-' = stdout)")
+    ca.add_argument("--figures", metavar="DIR", help="heat-map PNGs of the max ratio")
+    ca.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
+                    help="reuse the finished cases found in --csv (default: yes)")
+    return ca
+
+
+def _names(flag: str, text: str) -> tuple[str, ...]:
+    items = tuple(s.strip() for s in text.split(","))
+    if any(not s for s in items):
+        raise BadInput(flag, f"expected a comma-separated list (got {text!r})")
+    return items
+
+
+def _numbers(flag: str, text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(s) for s in _names(flag, text))
+    except ValueError:
+        raise BadInput(flag, f"expected comma-separated numbers (got {text!r})") from None
+
+
+def _magnitudes(given: list[str] | None, kinds: tuple[str, ...]) -> dict[str, tuple[float, ...]]:
+    mags = dict(DEFAULT_MAGNITUDES)
+    for item in given or ():
+        kind, sep, values = item.rpartition("=")
+        if not sep:
+            for k in kinds:
+                if k != "stuck":
+                    mags[k] = _numbers("--magnitudes", values)
+            continue
+        kind = kind.strip()
+        if kind not in KINDS:
+            raise BadInput("--magnitudes", f"{kind!r} is not one of {', '.join(KINDS)}")
+        if kind not in kinds:
+            raise BadInput("--magnitudes", f"kind {kind} is not in --kinds")
+        if kind == "stuck":
+            raise BadInput("--magnitudes", "stuck has no magnitude")
+        mags[kind] = _numbers("--magnitudes", values)
+    return mags
+
+
+def spec_from_args(args: argparse.Namespace) -> CampaignSpec:
+    kinds = _names("--kinds", args.kinds)
+    spec = CampaignSpec(
+        preset=args.preset, duration_s=args.duration, window_s=args.window, seed=args.seed,
+        controllers=_names("--controllers", args.controllers), kinds=kinds,
+        sides=_names("--sides", args.sides), magnitudes=_magnitudes(args.magnitudes, kinds),
+        onsets_s=_numbers("--onsets", args.onsets), loads=_numbers("--loads", args.loads))
+    spec.validate()
+    return spec
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from twin import outputs
+
+    spec = spec_from_args(args)
+    if args.json and args.json != "-" and Path(args.json).resolve() == \
+            Path(args.csv).resolve():
+        raise BadInput("--json", "must not be the --csv file")
+    n = len(spec.cases())
+    t0 = time.perf_counter()
+    gains = resolve_gains(spec)
+    ex = make_executor(args.scheduler, args.workers)
+    reused: list[int] = []
+
+    def progress(k: int, total: int) -> None:
+        if not reused:
+            reused.append(k)          # the first call counts the cases found in the CSV
+        bar.update(k)
+
+    try:
+        with tqdm(total=n, desc="campaign", unit="case", file=sys.stderr) as bar:
+            rows = run_campaign(spec, ex, args.csv, resume=args.resume, progress=progress,
+                                note=lambda s: tqdm.write(s, file=sys.stderr), gains=gains)
+    except BaseException:
+        ex.shutdown(wait=False, cancel_futures=True)     # finished rows are in the CSV
+        raise
+    ex.shutdown()
+    wall = time.perf_counter() - t0
+    summary = summarize(rows)
+    if args.json:
+        outputs.write_json({"campaign": {**spec.describe(), "gains": {
+                                c: {"gains_id": gains_id(g), "gains": dataclasses.asdict(g)
+                                    if dataclasses.is_dataclass(g) else None}
+                                for c, g in gains.items()}},
+                            "summary": {c: {k: _json_value(v) for k, v in d.items()}
+                                        for c, d in summary.items()},
+                            "rows": [_json_row(r) for r in rows], "wall_s": wall},
+                           args.json)
+    human = sys.stderr if args.json == "-" else sys.stdout
+    print(f"{n} cases ({spec.preset}, {spec.duration_s:g} s runs, {spec.window_s:g} s fault "
+          f"windows): {n - reused[0]} run in {wall:.1f} s, {reused[0]} found in {args.csv}",
+          file=human)
+    print(summary_text(summary), file=human)
+    if args.figures:
+        for path in figures(rows, spec, args.figures):
+            print(f"wrote {path}", file=sys.stderr)
+    return 0
