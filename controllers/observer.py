@@ -69,11 +69,10 @@ class FaultObserver:
         self.m = model
         self.a = observer_matrix(model.motor_inertia_kg_m2, model.motor_damping_n_m_s_rad)
         self.alpha = np.array(g.alpha)
-        if w is None:
+        if w is None or not satisfies(self.a, self.alpha, w, g.sigma):
+            # no stored W, or one solved for another motor: solve eq. (15) for this one
             from controllers.lmi import solve_observer_lmi
             w = solve_observer_lmi(self.a, self.alpha, g.sigma)
-        if not satisfies(self.a, self.alpha, w, g.sigma):
-            raise ValueError("observer gains do not satisfy the LMI of Theorem 1 (eq. 15)")
         self.w = w
         self.rbf = GaussianRBF((g.speed_scale_rad_s,), per_dim=5)
         self.n_units = self.rbf.size + 1                       # + the constant unit

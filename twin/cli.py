@@ -107,7 +107,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     p = sc.params()
     dt = choose_timestep(p)
-    controller = make_controller(sc.controller, p, args.gains)
+    controller = make_controller(sc.controller, p, args.gains, preset=sc.preset)
     condition = sc.condition if sc.condition is not None else (None if sc.faults else 1)
     meta = {"preset": sc.preset, "controller": sc.controller, "plant": sc.plant,
             "condition": condition, "seed": sc.seed, "duration_s": sc.duration,
@@ -293,6 +293,12 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:      # e.g. piped into `head`
         return 0
+    except Exception as e:       # exit 1 with one line; HOIST_TWIN_DEBUG=1 shows the traceback
+        import os
+        if os.environ.get("HOIST_TWIN_DEBUG"):
+            raise
+        print(f"hoist-twin {args.command}: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -42,9 +42,11 @@ def design_model(p: PlantParams) -> DesignModel:
         sample_period_s=p.control_period_s)
 
 
-def make_controller(name: str, p: PlantParams, gains_file: str | None = None) -> Controller:
+def make_controller(name: str, p: PlantParams, gains_file: str | None = None,
+                    preset: str = "lab") -> Controller:
     """The controller ``name`` designed for ``p`` with the stored tuned gains, or those in
-    ``gains_file`` (the format ``hoist-twin tune --output`` writes)."""
+    ``gains_file`` (the format ``hoist-twin tune --output`` writes). On a preset other than
+    the lab rig the stored gains' tension loop is scaled (twin.tuning.scaled)."""
     if name not in CONTROLLERS:
         raise BadInput("controller", f"{name!r} is not available in this version "
                                      f"(available: {', '.join(CONTROLLERS)})")
@@ -62,6 +64,9 @@ def make_controller(name: str, p: PlantParams, gains_file: str | None = None) ->
             raise BadInput("--gains", f"{gains_file}: {e}") from None
     else:
         gains = load_gains(name) if name != "none" else None
+        if gains is not None and preset != "lab":
+            from twin.tuning import plant_scale, scaled
+            gains = scaled(name, gains, plant_scale(p))
     return CONTROLLERS[name](model, gains) if gains is not None else CONTROLLERS[name](model)
 
 

@@ -162,6 +162,36 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
     return result
 
 
+# Other plants: the gains tuned on the lab rig are scaled, not re-tuned (a deep-shaft rollout
+# costs ~100x a lab one). The speed loops are designed from J_hs and K_t and stay; the
+# tension-loop rates scale with the lowest natural frequency (drum held, brakes on) relative
+# to the lab rig's: proportional gains and rates by s, integral gains by s^2.
+TENSION_LOOP_POWERS = {
+    "pid": {"kp_tension": 1, "ki_tension": 2},
+    "afsmc": {"k_af": 1, "surface_lambda": 1, "gamma": 2, "eta": 1},
+    "afodst": {"dsc.sigma1": 1, "dsc.eta1": 1, "dsc.varpi1": 1, "dsc.rho1": 1},
+}
+
+
+def _get(gains: Any, path: str) -> float:
+    for part in path.split("."):
+        gains = getattr(gains, part)
+    return gains
+
+
+def scaled(name: str, gains: Any, factor: float) -> Any:
+    """``gains`` with the tension-loop rates scaled for a plant ``factor`` times slower/faster."""
+    for path, power in TENSION_LOOP_POWERS.get(name, {}).items():
+        gains = _set(gains, path, _get(gains, path) * factor**power)
+    return gains
+
+
+def plant_scale(p: PlantParams) -> float:
+    """Lowest natural frequency of ``p`` over that of the lab rig."""
+    from twin.modes import natural_frequencies_hz
+    return float(natural_frequencies_hz(p)[0] / natural_frequencies_hz(PRESETS["lab"])[0])
+
+
 def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> None:
     """Store tuned gains (merged with those of other controllers already in ``path``), each
     with the command that produced it. ``run --gains FILE`` reads the same format."""
