@@ -1,0 +1,265 @@
+"""The analytic ODE plant (twin/ode.py): its derivation against the paper's eqs (4)-(6), its
+static equilibrium and modes against the MJCF, its two propagators against each other, and
+closed-loop runs against the MuJoCo twin."""
+
+import dataclasses
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.none import NoControl
+from controllers.pid import PidControl, PidGains
+from twin import ode
+from twin.cli import main
+from twin.faults import Fault
+from twin.mjcf import build_xml
+from twin.modes import natural_frequencies_hz
+from twin.params import PRESETS
+from twin.plant import MujocoPlant, stiffness_and_mass
+from twin.rollout import design_model, simulate
+from twin.validate import CurrentStep, nrmse
+
+HAS_DRIVETRAIN_FRICTION = "drivetrain_friction_n_m" in {
+    f.name for f in dataclasses.fields(PRESETS["lab"])}
+
+# The baseline PID's hand design (controllers/pid.py), pinned here so that these plant
+# comparisons do not follow whatever gains the tuning stores.
+PINNED_PID = PidGains(kp_tension=4.0, ki_tension=40.0, kd_tension=0.0, derivative_filter_s=2e-3,
+                      speed_bandwidth_hz=60.0, speed_integral_ratio=0.2)
+
+
+def frictionless(p):
+    """SPEC's EMA (eqs 7-9): no Coulomb drag in the drivetrain."""
+    return dataclasses.replace(p, drivetrain_friction_n_m=0.0) if HAS_DRIVETRAIN_FRICTION else p
+
+
+def pid(p):
+    return PidControl(design_model(p), PINNED_PID)
+
+
+def tension_diff(r):
+    t = r.tension_n[:r.samples_done]
+    return t[:, 0] - t[:, 1]
+
+
+@pytest.mark.parametrize("side", [0, 1])
+def test_n1_matrices_reproduce_paper_eqs_4_to_6(lab, side):
+    """M, C, K and the gravity forces of the sheave, carriage and rope-end equations (paper
+    eqs 4-6, SPEC signs), including the drum terms the MJCF drops (its tree layout)."""
+    p = lab
+    mo = ode.OdeModel(p)
+    m, c, k = mo.matrices((p.vertical_rope_length_m,) * 2)
+    f = mo.gravity((p.vertical_rope_length_m,) * 2)
+    s_ = ("left", "right")[side]
+    ix = mo.index
+    th, ds, dcn, wd = (ix[f"{s_}_sheave_hinge"], ix[f"{s_}_carriage_slide"],
+                       ix[f"{s_}_rope_end_slide"], ix["drum_hinge"])
+    rho, rs, lc, lv, s, g = (p.rope_linear_density_kg_m, p.sheave_radius_m, p.catenary_length_m,
+                             p.vertical_rope_length_m, p.sin_qx, p.gravity_m_s2)
+    rwd = p.drum_radii_m[side]
+    kc, kv = p.rope_ea_n / lc, p.rope_ea_n / lv
+    cc, cv = p.rope_damping_time_s * kc, p.rope_damping_time_s * kv
+    approx = lambda x: pytest.approx(x, rel=1e-12, abs=1e-15)  # noqa: E731
+    # eq (4): sheave
+    assert m[th, wd] == approx(rho * lc * rs * rwd / 6)
+    assert m[th, th] == approx(p.sheave_inertia_kg_m2 + rho * rs**2 * (lc + lv) / 3)
+    assert m[th, dcn] == approx(rho * lv * rs / 6)
+    assert m[th, ds] == approx(rho * lv * rs / 3 - rho * lc * rs * s / 3)
+    assert c[th, wd] == approx(-cc * rs * rwd)
+    assert c[th, th] == approx((cc + cv) * rs**2)
+    assert c[th, ds] == approx((cv - cc * s) * rs)
+    assert c[th, dcn] == approx(-cv * rs)
+    assert k[th, wd] == approx(-kc * rs * rwd)
+    assert k[th, th] == approx((kc + kv) * rs**2)
+    assert k[th, ds] == approx((kv - kc * s) * rs)
+    assert k[th, dcn] == approx(-kv * rs)
+    assert f[th] == approx(rho * g * lc * rs * s / 2 - rho * g * lv * rs / 2)
+    # eq (5): carriage (k_ema and c_ema add the EMA link, the rotor at rest)
+    assert m[ds, wd] == approx(-rho * lc * rwd * s / 6)
+    assert m[ds, ds] == approx(p.carriage_mass_kg + rho * lv / 3 + rho * lc * s * s / 3)
+    assert m[ds, dcn] == approx(rho * lv / 6)
+    assert c[ds, wd] == approx(cc * rwd * s)
+    assert c[ds, ds] == approx(cv + cc * s * s + p.ema_damping_n_s_m)
+    assert c[ds, dcn] == approx(-cv)
+    assert k[ds, wd] == approx(kc * rwd * s)
+    assert k[ds, ds] == approx(kv + kc * s * s + p.ema_stiffness_n_m)
+    assert k[ds, dcn] == approx(-kv)
+    # -rho g l_v/2 - m_s g and the catenary's rho g l_c/2 (axial s^2/2 + transverse cos^2/2)
+    assert f[ds] == approx(-rho * g * lv / 2 - p.carriage_mass_kg * g - rho * g * lc / 2)
+    # eq (6): rope end (k_cn and c_cn add the tension link)
+    assert m[dcn, dcn] == approx(p.attachment_mass_kg + rho * lv / 3)
+    assert m[dcn, wd] == 0.0
+    assert c[dcn, dcn] == approx(cv + p.link_damping_n_s_m)
+    assert k[dcn, dcn] == approx(kv + p.link_stiffness_n_m)
+    assert f[dcn] == approx(-p.attachment_mass_kg * g - rho * g * lv / 2)
+    # drum row: inertia and weight of both catenaries (Appendix A, F_hs1 without tau_drum)
+    r1, r2 = p.drum_radii_m
+    assert m[wd, wd] == approx(p.drum_inertia_kg_m2 + rho * lc * (r1**2 + r2**2) / 3)
+    assert f[wd] == approx(rho * g * lc * s * (r1 + r2) / 2)
+    assert np.allclose(m, m.T, rtol=0, atol=0) and np.allclose(k, k.T, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_matrices_equal_compiled_mjcf_but_the_dropped_cross_inertia(name):
+    """Any N: the ODE's K equals the compiled MJCF's (servo included), its M differs only by
+    the drum-to-first-catenary-node inertia rho l_seg r_wd / 6 (models/README.md)."""
+    p = PRESETS[name]
+    mj = mujoco.MjModel.from_xml_string(build_xml(p, 1e-4))
+    k_mj, m_mj = stiffness_and_mass(mj)
+    mo = ode.OdeModel(p)
+    joints = [mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(mj.njnt)]
+    assert mo.names == joints                        # same coordinates, in qpos order
+    m, _, k = mo.matrices((p.vertical_rope_length_m,) * 2, servo=True)
+    np.testing.assert_allclose(k, k_mj, rtol=0, atol=1e-9 * np.abs(k_mj).max())
+    dropped = m - m_mj
+    l_seg = p.catenary_length_m / ode.catenary_segments(p)
+    for seg in mo.segments:
+        if seg.span == "catenary" and seg.index == 0:
+            r_wd = p.drum_radii_m[seg.side]
+            for coord, coef in seg.b.items():
+                j = mo.index[coord]
+                expect = p.rope_linear_density_kg_m * l_seg * r_wd * coef / 6
+                assert dropped[0, j] == pytest.approx(expect, rel=1e-9)
+                dropped[0, j] = dropped[j, 0] = 0.0
+    # what is left: the MJCF's 1e-9 kg placeholder bodies
+    assert np.abs(dropped).max() < 1e-7 * max(1.0, np.abs(m_mj).max() * 1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_static_equilibrium(name):
+    p = PRESETS[name]
+    eq = ode.OdePlant(p).solve_equilibrium()
+    assert eq.tension_n.sum() == pytest.approx(p.skip_mass_kg * p.gravity_m_s2, rel=1e-12)
+    assert eq.tension_n[0] == pytest.approx(eq.tension_n[1], rel=1e-9)
+    mj = MujocoPlant.from_params(p).solve_equilibrium()
+    np.testing.assert_allclose(eq.tension_n, mj.tension_n, rtol=1e-9)
+    np.testing.assert_allclose(eq.current_a, mj.current_a, rtol=1e-9)
+    assert eq.drum_torque_n_m == pytest.approx(mj.drum_torque_n_m, rel=1e-6)
+
+
+def test_static_equilibrium_with_load_offset(lab):
+    """e_k > 0 loads the right rope: (b/2)(F2 - F1) = m_k g e_k + k_g phi, sum = m_k g."""
+    p = lab.replace(load_offset_m=0.01)
+    plant = ode.OdePlant(p)
+    eq = plant.solve_equilibrium()
+    weight = p.skip_mass_kg * p.gravity_m_s2
+    assert eq.tension_n.sum() == pytest.approx(weight, rel=1e-12)
+    assert eq.tension_n[1] > eq.tension_n[0]
+    phi = eq.qpos[plant.model.roll]
+    moment = p.rope_spacing_m / 2 * (eq.tension_n[1] - eq.tension_n[0])
+    assert moment == pytest.approx(weight * p.load_offset_m + p.guide_stiffness_n_m_rad * phi,
+                                   rel=1e-9)
+    mj = MujocoPlant.from_params(p).solve_equilibrium()
+    np.testing.assert_allclose(eq.tension_n, mj.tension_n, rtol=1e-9)
+
+
+def test_eigenfrequencies_equal_mjcf_modes(lab):
+    f_ode = ode.natural_frequencies_hz(lab)
+    f_mj = natural_frequencies_hz(lab)
+    assert len(f_ode) == len(f_mj) == 8
+    np.testing.assert_allclose(f_mj, f_ode, rtol=1e-2)
+    assert np.all(np.diff(f_ode) >= 0)
+
+
+def test_expm_matches_solve_ivp_reference(lab):
+    """The exact LTI propagator against Radau (rtol 1e-8) through a hoisting start, a braked
+    and a free rotor, and every fault kind switching on and off."""
+    p = frictionless(lab).replace(hoist_start_s=0.02, hoist_accel_m_s2=1.0)
+    faults = [Fault("right", "efficiency", 0.3, 0.05, 0.2), Fault("right", "resistance", 0.01,
+              0.05, 0.2), Fault("left", "transmission", 0.4, 0.08, 0.16),
+              Fault("left", "stuck", 0.0, 0.1, 0.14)]
+    for make in (lambda: pid(p), NoControl):
+        fast = ode.simulate_ode(p, make(), faults, 0.25, 0, method="expm")
+        ref = ode.simulate_ode(p, make(), faults, 0.25, 0, method="Radau")
+        assert fast.meta["ode_method"] == "expm" and ref.meta["ode_method"] == "Radau"
+        moved = np.ptp(ref.tension_n[:, 0])
+        assert moved > 1e-3                              # the case is not trivially at rest
+        np.testing.assert_allclose(fast.tension_n, ref.tension_n, rtol=0, atol=2e-5)
+        np.testing.assert_allclose(fast.ema_force_n, ref.ema_force_n, rtol=0, atol=1e-4)
+        np.testing.assert_allclose(fast.motor_speed_rad_s, ref.motor_speed_rad_s, rtol=1e-6,
+                                   atol=1e-6)
+
+
+def test_transmission_fault_keeps_ema_force_continuous(lab):
+    """The nut is re-based at the switch: the EMA's spring force does not jump (its damping
+    force follows the new nut speed), and from then on the screw moves the nut by
+    f_af3 z_bc z_gb per motor radian."""
+    p = frictionless(lab)
+    plant = ode.OdePlant(p)
+    plant.reset(plant.solve_equilibrium(), hold_current=True)
+    plant.set_currents(np.array([2e-3, 3e-3]))
+    for _ in range(50):
+        plant.advance()
+    rotor = plant.model.rotor[1]
+    assert abs(plant.x[rotor]) > 1e-3                  # the rotor has turned
+    before = plant.measure().ema_force_n.copy()
+    plant.set_transmission(np.array([1.0, 0.6]))
+    after = plant.measure().ema_force_n.copy()
+    speed = plant.x[plant.n + rotor]
+    assert abs(speed) > 1e-3
+    nut_rate_change = np.array([0.0, p.ema_damping_n_s_m * (0.6 - 1) * p.transmission_m_rad])
+    np.testing.assert_allclose(after - before, nut_rate_change * speed, rtol=1e-6, atol=1e-11)
+    plant.x[rotor] += 1e-3
+    moved = plant.measure().ema_force_n[1] - after[1]
+    assert moved == pytest.approx(p.ema_stiffness_n_m * 0.6 * p.transmission_m_rad * 1e-3,
+                                  rel=1e-9)
+
+
+@pytest.mark.skipif(not HAS_DRIVETRAIN_FRICTION, reason="no drivetrain friction parameter")
+def test_drivetrain_friction_is_coulomb(lab):
+    """Below breakaway the rotor stays put (within the tanh regularization); above it slips.
+    LSODA, the fast nonlinear path, agrees with the Radau reference."""
+    p = lab.replace(hoist_distance_m=0.0, drivetrain_friction_n_m=0.05)
+    kt = p.torque_constant_n_m_a
+    eps = ode.FRICTION_SMOOTHING * p.hoist_speed_m_s / p.transmission_m_rad
+    below = ode.simulate_ode(p, CurrentStep(0.5 * 0.05 / kt), [], 0.3)
+    assert below.meta["ode_method"] == "LSODA"
+    assert np.abs(below.motor_speed_rad_s[:, 0]).max() < eps * math.atanh(0.6)
+    above = ode.simulate_ode(p, CurrentStep(2.0 * 0.05 / kt), [], 0.3)
+    assert np.abs(above.motor_speed_rad_s[:, 0]).max() > 100 * eps
+    fast = ode.simulate_ode(p, pid(p), [], 0.3, method="LSODA")
+    ref = ode.simulate_ode(p, pid(p), [], 0.3, method="Radau")
+    np.testing.assert_allclose(fast.tension_n, ref.tension_n, rtol=0, atol=1e-4)
+    with pytest.raises(Exception, match="expm needs a linear plant"):
+        ode.OdePlant(p, method="expm")
+
+
+@pytest.mark.parametrize("controller", ["none", "pid"])
+def test_ode_run_agrees_with_mujoco_twin(lab, controller):
+    """12 s lab runs from the same seed on both plants (frictionless drivetrain, pinned
+    gains): closed-loop rms within 10 % and the traces within 1 % of their range."""
+    p = frictionless(lab)
+    make = NoControl if controller == "none" else (lambda: pid(p))
+    mj = simulate(p, make(), [], 12.0, seed=3)
+    od = ode.simulate_ode(p, make(), [], 12.0, seed=3)
+    assert od.samples_done == mj.samples_done == 12000
+    assert od.frame_qpos.shape[1] == ode.OdeModel(p).n == mj.frame_qpos.shape[1]
+    rms_mj, rms_od = mj.metrics()["rms_n"], od.metrics()["rms_n"]
+    assert rms_od == pytest.approx(rms_mj, rel=0.10)
+    assert nrmse(tension_diff(mj), tension_diff(od)) < 0.01
+    np.testing.assert_allclose(od.drum_angle_rad, mj.drum_angle_rad, rtol=0,
+                               atol=1e-3 * np.ptp(mj.drum_angle_rad))
+    np.testing.assert_allclose(od.static_tension_n, mj.static_tension_n, rtol=1e-9)
+
+
+def test_same_seed_same_run_other_seed_other_winding(lab):
+    p = frictionless(lab).replace(hoist_start_s=0.05, hoist_accel_m_s2=2.0,
+                                  winding_noise_m=5e-5)
+    a = ode.simulate_ode(p, NoControl(), [], 0.6, seed=7)
+    b = ode.simulate_ode(p, NoControl(), [], 0.6, seed=7)
+    c = ode.simulate_ode(p, NoControl(), [], 0.6, seed=8)
+    np.testing.assert_array_equal(a.tension_n, b.tension_n)
+    assert np.abs(a.tension_n - c.tension_n).max() > 1e-4
+
+
+def test_cli_run_plant_ode(tmp_path, capsys):
+    out = tmp_path / "run.json"
+    assert main(["run", "--plant", "ode", "--controller", "none", "--duration", "0.5",
+                 "--json", str(out)]) == 0
+    summary = json.loads(out.read_text())
+    assert summary["plant"] == "ode" and summary["samples"] == 500
+    weight = PRESETS["lab"].skip_mass_kg * PRESETS["lab"].gravity_m_s2
+    assert sum(summary["static_tension_n"]) == pytest.approx(weight, rel=1e-12)

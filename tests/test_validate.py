@@ -1,0 +1,71 @@
+"""``hoist-twin validate`` (twin/validate.py): the MJCF-vs-ODE cases pass at their stated
+tolerances, in CONTRACT's format."""
+
+import json
+
+import numpy as np
+import pytest
+
+from twin import validate
+from twin.params import PRESETS
+
+
+@pytest.fixture(scope="module")
+def lab_validation():
+    lines: list[str] = []
+    # case f (drivetrain friction, the slow solve_ivp path) is left out here; see
+    # tests/test_ode.py::test_drivetrain_friction_is_coulomb for the friction model itself
+    res = validate.run_validation("lab", print_fn=lines.append, friction_case=False)
+    return res, lines
+
+
+def test_cases_pass_at_stated_tolerances(lab_validation):
+    res, _ = lab_validation
+    cases = res["cases"]
+    letters = sorted({c["name"][0] for c in cases})
+    assert letters == ["a", "b", "c", "d", "e"]
+    for c in cases:
+        assert set(c) >= {"name", "quantity", "nrmse", "tolerance", "passed"}
+        assert 0 < c["tolerance"] <= 0.05 and c["reason"]
+        assert c["passed"] and c["nrmse"] <= c["tolerance"], c
+    json.dumps(res)                                   # CONTRACT: plain JSON
+
+
+def test_closed_loop_case_names_its_controller(lab_validation):
+    res, _ = lab_validation
+    (d,) = [c for c in res["cases"] if c["name"].startswith("d.")]
+    name = validate.closed_loop_controller()
+    assert d["controller"] == name
+    assert ("afodst" in d["name"]) == (name == "afodst")
+    if name != "afodst":
+        assert "not available" in d["name"]
+    assert d["ode_rms_n"] > 0 and d["mujoco_rms_n"] == pytest.approx(d["ode_rms_n"], rel=0.05)
+
+
+def test_static_case_reports_both_tensions(lab_validation):
+    res, lines = lab_validation
+    (a,) = [c for c in res["cases"] if c["name"].startswith("a.")]
+    weight = PRESETS["lab"].skip_mass_kg * PRESETS["lab"].gravity_m_s2
+    assert sum(a["ode_n"]) == pytest.approx(weight, rel=1e-12)
+    assert a["nrmse"] < 1e-9
+    assert any("all cases pass" in line for line in lines)
+    assert sum(line.strip().startswith(("a.", "b.", "c.", "d.", "e.")) for line in lines) == 6
+
+
+def test_nrmse_normalises_by_the_reference_range():
+    ref = np.array([0.0, 1.0, 2.0, 3.0])
+    assert validate.nrmse(ref, ref) == 0.0
+    assert validate.nrmse(ref + 0.3, ref) == pytest.approx(0.1)
+    assert validate.nrmse(ref, np.ones(4)) == float("inf")
+
+
+def test_current_step_controller_holds_then_steps():
+    from controllers.base import Measurements
+
+    c = validate.CurrentStep(0.01, at_s=0.1)
+    y = Measurements.zeros()
+    y.current_a[:] = [0.002, 0.003]
+    np.testing.assert_allclose(c.step(0.0, y), [0.002, 0.003])
+    y.current_a[:] = [5.0, 5.0]                       # later readings do not move the hold
+    np.testing.assert_allclose(c.step(0.099, y), [0.002, 0.003])
+    np.testing.assert_allclose(c.step(0.1, y), [0.012, 0.003])

@@ -1,0 +1,771 @@
+"""The analytic plant: SPEC Sec. 2-4 as ``M(l) q'' + C(l) q' + K(l) q = F(t)``, integrated
+between controller samples. The independent reference for the MuJoCo twin (``twin.validate``).
+
+Built from the same :class:`~twin.params.PlantParams` as the MJCF, never from the MJCF itself.
+
+Derivation. The mass, damping and stiffness matrices are the Hessians of SPEC's energy
+quadratic forms, accumulated term by term in code (:class:`QuadraticForm`); nothing is typed
+in expanded form:
+
+* kinetic energy T: drum J_wd, sheaves J_s, carriages m_s, rope ends m_cn, skip m_k and J_k,
+  EMA rotors J_hs, and every rope segment's consistent mass rho l (a^2 + a b + b^2)/6 with a,
+  b the axial material velocities of its ends (toward the drum positive). This keeps the exact
+  drum-to-catenary cross inertia rho l_seg r_wd/6 that the MJCF's tree layout drops
+  (models/README.md);
+* potential energy U: 1/2 (EA/l_seg) e^2 per segment, the EMA link
+  1/2 k_ema (f_af3 z_bc z_gb theta_hs - d_s - offset)^2, the tension links
+  1/2 k_cn (d_cn(i) - p_i)^2 with p_1 = y - (b/2) phi, p_2 = y + (b/2) phi, the guide roll
+  stiffness 1/2 k_g phi^2, and gravity (linear in q, so a constant generalized force): rope
+  weight by consistent load (half of each segment's weight at each end, along the rope; on the
+  incline the material displacement toward the drum lowers the rope by sin(theta_qx) per
+  metre), the catenary's transverse lift by the carriage (mean lift cos^2(theta_qx) d_s / 2),
+  m_s g d_s, m_cn g d_cn, m_k g y and the load-offset moment m_k g e_k phi (Appendix A of the
+  paper, models/README.md);
+* dissipation D: Kelvin-Voigt rope damping tau EA/l_seg on every stretch rate, c_ema, c_cn,
+  guide roll c_g, viscous guide drag on y, B_hs on the rotors plus the brake (a viscous lock,
+  brake_damping_n_m_s_rad, as the MJCF).
+
+Actuation is as in the MJCF: the drum is driven by the same PD servo (``drum_servo_gains``;
+control theta_ref + kv/kp omega_ref, plus the static holding torque), each EMA by 1.5 p psi_f
+(1 - z_mulf) i_q with the current loop i_q' = (clip(i_q*, +-i_max) - i_q)/tau (MuJoCo's
+``filterexact`` actuator with ``ctrlrange``), the resistance fault f_af1 as a torque opposing
+positive rotation, the transmission fault f_af3 in the EMA link with the nut re-based so the
+EMA spring force is continuous, a stuck rotor as the brake. The winding disturbance adds to the
+first catenary segment's stretch. The vertical rope lengths follow
+``DrumSchedule.vertical_length``: stiffness, damping, mass and weight are updated at the sample
+instants and held in between (the d(M)/dt terms are neglected, as in the MJCF and the paper).
+
+Coulomb friction (guide friction ``guide_friction_n`` on the skip, drivetrain friction
+``drivetrain_friction_n_m`` on the rotors when the parameter set has it) is the smooth law
+``F tanh(v / v_eps)`` with ``v_eps = 1e-5 hoist_speed_m_s`` at the skip, and the same speed at
+the nut for the rotors (``v_eps / (z_bc z_gb)``, 0.0126 rad/s on the lab rig): an ideal Coulomb
+law to within the regularization (a ten times smaller v_eps changed a 3 s lab PID run's rms by
+0.3 %; below breakaway a rotor creeps at most at v_eps atanh(torque/F)). MuJoCo's ``frictionloss``
+is a soft constraint, not this law: with its default solref/solimp a light rotor below
+breakaway creeps like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m
+applied: 1.29 rad/s). A braked rotor's friction is left out (see
+:meth:`OdePlant.active_friction`).
+
+Integration. Within one sample interval every input is held (zero-order hold of the controller
+currents, the drum reference and the fault values) and every parameter is held, so the plant
+without Coulomb friction is linear time-invariant there: ``x' = A x + B w``, constant ``w``.
+
+* ``"expm"`` (used by ``"auto"`` whenever no Coulomb term acts): the exact step in increment
+  form ``x(T) = x(0) + Gamma_1 (A x(0) + B w)``, ``Gamma_1 = int_0^T expm(A s) ds`` from
+  scipy.linalg.expm of an augmented matrix (cached while A is unchanged, one (n+1)-square
+  expm per sample while the drum winds). The increment form matters: the braked rotor's
+  eigenvalue -brake/J_hs ~ -2.5e9 1/s makes expm scale and square ~22 times, and applied to
+  the full state its round-off drifted the tensions by 4e-4 N over 12 s; applied to the
+  increment it agrees with Radau at rtol 1e-11 to 2e-8 N. Exact whatever the stiffness.
+* ``scipy.integrate.solve_ivp`` (the reference path, and the only one with Coulomb friction)
+  from sample to sample with the Jacobian supplied (constant A, plus the friction terms'
+  derivative). The system is stiff: rope modes up to ~400 Hz on the lab rig (2.3 krad/s at the
+  rope end), the current loop at 1/tau = 2000 1/s, a braked rotor at -2.5e9 1/s and the
+  friction law's F/(v_eps J) ~ 2e5 1/s, so explicit methods would need nanosecond steps;
+  ``"Radau"`` (implicit, L-stable, order 5) or LSODA (stiff BDF when needed) take steps set
+  by accuracy. Tolerances: ``rtol = 1e-8``; ``atol`` per state, 1e-6 of the static tension
+  link stretch (m_k g / 2)/k_cn in each coordinate's own units (divided by the drum or sheave
+  radius, the screw transmission z_bc z_gb or b/2), the same times 1/T_s for the rates and
+  1e-9 i_max for the currents. The absolute tolerance then bounds tension errors near 1e-6 of
+  the static tension (measured: Radau within 3.4e-6 N of the exact solution over 2 s), far
+  below the validation tolerances, and rtol bounds the large coordinates (drum, rotors).
+
+Measured wall times of 12 s lab runs (2 cores shared with other work): ``expm`` 1.8-4.6 s;
+Radau on the same (linear) runs 16-28 s, which is why ``auto`` uses expm; with drivetrain
+friction (LSODA) 11-15 s. All single-threaded (:func:`single_threaded_blas`).
+
+The ODE coordinates are ordered and named as the MJCF's ``qpos`` (``drum_hinge``, per side
+carriage, sheave, rope end, vertical then catenary nodes, rotor; ``skip_slide``,
+``skip_roll``), so ``Rollout.frame_qpos`` holds the same quantities for either plant.
+Measurements, records and faults follow ``twin.rollout.SampledLoop`` sample by sample; the same
+seed gives the same winding disturbance and sensor noise as the MuJoCo run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.integrate
+import scipy.linalg
+
+from controllers.base import Controller, Measurements
+from twin.errors import BadInput, SimulationDiverged
+from twin.faults import Fault, FaultSchedule
+from twin.mjcf import SIDES, catenary_segments, drum_servo_gains
+from twin.params import PlantParams
+from twin.plant import Equilibrium
+from twin.profile import DrumSchedule
+from twin.rollout import BLOWUP_FACTOR, FRAME_EVERY, Rollout, empty_rollout
+
+METHODS = ("expm", "Radau", "BDF", "LSODA")
+RTOL = 1e-8
+ATOL_FRACTION = 1e-6          # of the static tension-link stretch, per coordinate
+FRICTION_SMOOTHING = 1e-5     # v_eps / (cruise speed) for the tanh Coulomb laws
+
+Linear = dict[str, float]     # a linear form: coordinate name -> coefficient
+_BLAS_THREADS = (("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
+                 ("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
+                 ("openblas_get_num_threads", "openblas_set_num_threads"))
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run the block with every loaded OpenBLAS at one thread, then restore it (what
+    threadpoolctl does). The matrices here have tens of rows: threads only cost, and with other
+    processes on the cores OpenBLAS's waiting threads made each expm 50x slower (measured:
+    a 4 s run took 25 s instead of 2 s). Linux (/proc/self/maps); elsewhere a no-op."""
+    restore = []
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = {line.split()[-1] for line in maps
+                     if "openblas" in line.lower() and ".so" in line.split()[-1]}
+        for path in sorted(paths):
+            lib = ctypes.CDLL(path)
+            for get, put in _BLAS_THREADS:
+                if hasattr(lib, get) and hasattr(lib, put):
+                    restore.append((getattr(lib, put), int(getattr(lib, get)())))
+                    getattr(lib, put)(1)
+                    break
+    except OSError:
+        pass
+    try:
+        yield
+    finally:
+        for put, threads in restore:
+            put(threads)
+
+
+class QuadraticForm:
+    """A quadratic form 1/2 x^T H x accumulated from terms w (u.x)(v.x); ``hessian`` is H."""
+
+    def __init__(self, index: dict[str, int]):
+        self.index = index
+        self.h = np.zeros((len(index), len(index)))
+
+    def vector(self, form: Linear) -> np.ndarray:
+        v = np.zeros(len(self.index))
+        for name, coef in form.items():
+            if name in self.index:          # a held coordinate contributes nothing
+                v[self.index[name]] += coef
+        return v
+
+    def add(self, w: float, u: Linear, v: Linear | None = None) -> QuadraticForm:
+        a = self.vector(u)
+        b = a if v is None else self.vector(v)
+        self.h += w * (np.outer(a, b) + np.outer(b, a))
+        return self
+
+    def add_square(self, half_w: float, u: Linear) -> QuadraticForm:
+        """Add 1/2 half_w (u.x)^2 (a lumped inertia, a spring, a dashpot)."""
+        return self.add(half_w / 2, u)
+
+    def add_segment(self, mass: float, a: Linear, b: Linear) -> QuadraticForm:
+        """Consistent (linear-shape) span energy mass (a^2 + a b + b^2)/6 (SPEC Sec. 2)."""
+        return self.add(mass / 6, a).add(mass / 6, a, b).add(mass / 6, b)
+
+    @property
+    def hessian(self) -> np.ndarray:
+        return self.h.copy()
+
+
+@dataclass(frozen=True)
+class RopeSegment:
+    side: int            # 0 left, 1 right
+    span: str            # "catenary" | "vertical"
+    index: int
+    a: Linear            # axial material displacement of the end nearer the drum
+    b: Linear            # ... of the other end (both positive toward the drum)
+
+    @property
+    def stretch(self) -> Linear:
+        out = dict(self.a)
+        for name, coef in self.b.items():
+            out[name] = out.get(name, 0.0) - coef
+        return out
+
+
+def coordinate_names(p: PlantParams, drum_held: bool = False,
+                     rotors_held: bool = False) -> list[str]:
+    """Generalized coordinates, in the MJCF's qpos order (held ones removed)."""
+    names = [] if drum_held else ["drum_hinge"]
+    nc = catenary_segments(p)
+    for side in SIDES:
+        names += [f"{side}_carriage_slide", f"{side}_sheave_hinge", f"{side}_rope_end_slide"]
+        names += [f"{side}_vertical_node{j}_slide" for j in range(1, p.rope_segments)]
+        names += [f"{side}_catenary_node{j}_slide" for j in range(1, nc)]
+        if not rotors_held:
+            names.append(f"{side}_rotor_hinge")
+    return names + ["skip_slide", "skip_roll"]
+
+
+def rope_segments(p: PlantParams) -> list[RopeSegment]:
+    """Every segment's end kinematics (SPEC Sec. 2): catenary from the drum groove
+    (r_wd theta_wd) to the sheave (r_s theta_s - d_s sin theta_qx), vertical from the sheave
+    (r_s theta_s + d_s) to the rope end (d_cn); interior nodes are their own coordinates."""
+    s, nc, n = p.sin_qx, catenary_segments(p), p.rope_segments
+    out = []
+    for i, (side, r_wd) in enumerate(zip(SIDES, p.drum_radii_m, strict=True)):
+        sheave, carriage = f"{side}_sheave_hinge", f"{side}_carriage_slide"
+        cat = ([{"drum_hinge": r_wd}] +
+               [{f"{side}_catenary_node{j}_slide": 1.0} for j in range(1, nc)] +
+               [{sheave: p.sheave_radius_m, carriage: -s}])
+        ver = ([{sheave: p.sheave_radius_m, carriage: 1.0}] +
+               [{f"{side}_vertical_node{j}_slide": 1.0} for j in range(1, n)] +
+               [{f"{side}_rope_end_slide": 1.0}])
+        for span, nodes in (("catenary", cat), ("vertical", ver)):
+            out += [RopeSegment(i, span, k, nodes[k], nodes[k + 1])
+                    for k in range(len(nodes) - 1)]
+    return out
+
+
+class OdeModel:
+    """The assembled matrices of SPEC Sec. 2-4, split by what varies at run time.
+
+    ``M(l_v) = M0 + sum_i (l_v(i)/N) M_v(i)``, ``K = K0 + sum_i (N EA / l_v(i)) S_v(i) +
+    K_ema(f_af3)``, ``C = C0 + tau (same rope term) + C_ema(f_af3) + brake``, where ``M_v(i)``
+    is side i's vertical rope mass per metre of segment and ``S_v(i)`` its stretch form."""
+
+    def __init__(self, p: PlantParams, drum_held: bool = False, rotors_held: bool = False):
+        self.p = p
+        self.drum_held, self.rotors_held = drum_held, rotors_held
+        self.names = coordinate_names(p, drum_held, rotors_held)
+        self.index = {name: j for j, name in enumerate(self.names)}
+        self.n = len(self.names)
+        self.segments = rope_segments(p)
+        g, rho, s = p.gravity_m_s2, p.rope_linear_density_kg_m, p.sin_qx
+        qf = lambda: QuadraticForm(self.index)  # noqa: E731
+        l_cat = p.catenary_length_m / catenary_segments(p)
+
+        # kinetic energy: lumped inertias and the catenary (fixed length)
+        t0 = qf()
+        t0.add_square(p.drum_inertia_kg_m2, {"drum_hinge": 1.0})
+        for side in SIDES:
+            t0.add_square(p.carriage_mass_kg, {f"{side}_carriage_slide": 1.0})
+            t0.add_square(p.sheave_inertia_kg_m2, {f"{side}_sheave_hinge": 1.0})
+            t0.add_square(p.attachment_mass_kg, {f"{side}_rope_end_slide": 1.0})
+            t0.add_square(p.motor_inertia_kg_m2, {f"{side}_rotor_hinge": 1.0})
+        t0.add_square(p.skip_mass_kg, {"skip_slide": 1.0})
+        t0.add_square(p.skip_inertia_kg_m2, {"skip_roll": 1.0})
+        # potential (elastic part) and dissipation that do not vary
+        u0, d0 = qf(), qf()
+        self.m_vertical = [qf(), qf()]
+        self.s_vertical = [qf(), qf()]
+        for seg in self.segments:
+            if seg.span == "catenary":
+                t0.add_segment(rho * l_cat, seg.a, seg.b)
+                u0.add_square(p.rope_ea_n / l_cat, seg.stretch)
+                d0.add_square(p.rope_damping_time_s * p.rope_ea_n / l_cat, seg.stretch)
+            else:
+                self.m_vertical[seg.side].add_segment(rho, seg.a, seg.b)
+                self.s_vertical[seg.side].add_square(1.0, seg.stretch)
+        for i, side in enumerate(SIDES):
+            link = self.tension_link(i)
+            u0.add_square(p.link_stiffness_n_m, link)
+            d0.add_square(p.link_damping_n_s_m, link)
+            d0.add_square(p.motor_damping_n_m_s_rad, {f"{side}_rotor_hinge": 1.0})
+        u0.add_square(p.guide_stiffness_n_m_rad, {"skip_roll": 1.0})
+        d0.add_square(p.guide_damping_n_m_s_rad, {"skip_roll": 1.0})
+        d0.add_square(p.guide_viscous_n_s_m, {"skip_slide": 1.0})
+        self.m0, self.k0, self.c0 = t0.hessian, u0.hessian, d0.hessian
+        self.mv = [f.hessian for f in self.m_vertical]
+        self.sv = [f.hessian for f in self.s_vertical]
+
+        # gravity: U_g = grad . q (linear), generalized force -grad; vertical rope per metre
+        ug0 = np.zeros(self.n)
+        self.ug_vertical = [np.zeros(self.n), np.zeros(self.n)]
+        vec = t0.vector
+        for seg in self.segments:
+            mean = 0.5 * (vec(seg.a) + vec(seg.b))
+            if seg.span == "catenary":       # toward the drum is down the incline
+                ug0 += rho * g * l_cat * (-s) * mean
+            else:                            # toward the sheave is up
+                self.ug_vertical[seg.side] += rho * g * mean
+        for side in SIDES:
+            carriage = vec({f"{side}_carriage_slide": 1.0})
+            # transverse lift of the catenary by the carriage: mean cos^2 d_s / 2
+            ug0 += rho * g * p.catenary_length_m * (1 - s * s) / 2 * carriage
+            ug0 += p.carriage_mass_kg * g * carriage
+            ug0 += p.attachment_mass_kg * g * vec({f"{side}_rope_end_slide": 1.0})
+        ug0 += p.skip_mass_kg * g * vec({"skip_slide": 1.0})
+        ug0 += p.skip_mass_kg * g * p.load_offset_m * vec({"skip_roll": 1.0})
+        self.f_gravity0 = -ug0
+        self.f_gravity_vertical = [-u for u in self.ug_vertical]
+
+        # the EMA link's pieces: k (f z e_rotor - e_carriage)^2 = k (f^2 Rr - f Rc + Cc)
+        z = p.transmission_m_rad
+        self.ema = []
+        for side in SIDES:
+            rot = qf().add_square(1.0, {f"{side}_rotor_hinge": z}).hessian
+            car = qf().add_square(1.0, {f"{side}_carriage_slide": 1.0}).hessian
+            cross = qf().add(1.0, {f"{side}_rotor_hinge": z},
+                             {f"{side}_carriage_slide": 1.0}).hessian
+            self.ema.append((rot, cross, car))
+        self.first_catenary = [vec(seg.stretch) for seg in self.segments
+                               if seg.span == "catenary" and seg.index == 0]
+        self.rotor = [self.index.get(f"{side}_rotor_hinge") for side in SIDES]
+        self.carriage = [self.index[f"{side}_carriage_slide"] for side in SIDES]
+        self.rope_end = [self.index[f"{side}_rope_end_slide"] for side in SIDES]
+        self.drum = self.index.get("drum_hinge")
+        self.skip, self.roll = self.index["skip_slide"], self.index["skip_roll"]
+        self.link_vectors = [vec(self.tension_link(i)) for i in range(2)]
+        self.kp, self.kv = drum_servo_gains(p)
+
+    def tension_link(self, i: int) -> Linear:
+        """d_cn(i) - p_i, p_1 = y - (b/2) phi, p_2 = y + (b/2) phi (SPEC Sec. 3)."""
+        half_b = self.p.rope_spacing_m / 2
+        return {f"{SIDES[i]}_rope_end_slide": 1.0, "skip_slide": -1.0,
+                "skip_roll": half_b if i == 0 else -half_b}
+
+    def ema_link_vector(self, i: int, f_af3: float = 1.0) -> np.ndarray:
+        """Coefficients of the EMA link stretch f_af3 z theta_hs - d_s."""
+        v = np.zeros(self.n)
+        v[self.carriage[i]] = -1.0
+        if self.rotor[i] is not None:
+            v[self.rotor[i]] = f_af3 * self.p.transmission_m_rad
+        return v
+
+    def matrices(self, l_v: Iterable[float], f_af3: Iterable[float] = (1.0, 1.0),
+                 brakes: Iterable[bool] = (False, False),
+                 servo: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C, K) for vertical rope lengths ``l_v``; with ``servo`` the drum's PD servo is
+        included in C and K (the closed drum loop)."""
+        p, n = self.p, self.p.rope_segments
+        m, c, k = self.m0.copy(), self.c0.copy(), self.k0.copy()
+        for i, (length, f, brake) in enumerate(zip(l_v, f_af3, brakes, strict=True)):
+            m += (length / n) * self.mv[i]
+            k_seg = p.rope_ea_n * n / length
+            k += k_seg * self.sv[i]
+            c += p.rope_damping_time_s * k_seg * self.sv[i]
+            rot, cross, car = self.ema[i]
+            pattern = f * f * rot - f * cross + car
+            k += p.ema_stiffness_n_m * pattern
+            c += p.ema_damping_n_s_m * pattern
+            if brake and self.rotor[i] is not None:
+                c[self.rotor[i], self.rotor[i]] += p.brake_damping_n_m_s_rad
+        if servo and self.drum is not None:
+            k[self.drum, self.drum] += self.kp
+            c[self.drum, self.drum] += self.kv
+        return m, c, k
+
+    def gravity(self, l_v: Iterable[float]) -> np.ndarray:
+        """Constant generalized gravity forces for vertical rope lengths ``l_v``."""
+        n = self.p.rope_segments
+        f = self.f_gravity0.copy()
+        for i, length in enumerate(l_v):
+            f += (length / n) * self.f_gravity_vertical[i]
+        return f
+
+    def state_matrix(self, l_v: Iterable[float], brakes: Iterable[bool] = (True, True),
+                     servo: bool = True) -> np.ndarray:
+        """A of the free mechanical system x = [q, q'] (no current states)."""
+        m, c, k = self.matrices(l_v, brakes=brakes, servo=servo)
+        minv_k, minv_c = np.linalg.solve(m, k), np.linalg.solve(m, c)
+        n = self.n
+        a = np.zeros((2 * n, 2 * n))
+        a[:n, n:] = np.eye(n)
+        a[n:, :n], a[n:, n:] = -minv_k, -minv_c
+        return a
+
+
+def natural_frequencies_hz(p: PlantParams, segments: int | None = None) -> np.ndarray:
+    """Ascending undamped natural frequencies |s|/2pi of the ODE's oscillatory modes, Hz, drum
+    held and brakes on (drum and rotor coordinates removed), at the t = 0 rope lengths:
+    eigenvalues of the linearization, as ``twin.modes`` does for the MJCF."""
+    if segments is not None:
+        p = p.replace(rope_segments=segments)
+    model = OdeModel(p, drum_held=True, rotors_held=True)
+    l_v = (p.vertical_rope_length_m,) * 2
+    s = scipy.linalg.eigvals(model.state_matrix(l_v, servo=False))
+    return np.sort(np.abs(s[s.imag > 1e-9])) / (2 * np.pi)
+
+
+class OdePlant:
+    """The ODE plant with the MuJoCo plant's interface (``twin.plant.MujocoPlant``): solve and
+    reset to the static equilibrium, ``measure()``, the ``set_*`` run-time updates, and
+    ``advance()`` over one sample period with every input held.
+
+    State x = [q (n), q' (n), i_q (2)]; inputs w = [1, drum control, f_af1 left, f_af1 right,
+    i_q* left, i_q* right] (the first column carries every constant force)."""
+
+    def __init__(self, p: PlantParams, method: str = "auto"):
+        self.model = mo = OdeModel(p)
+        # Coulomb friction F tanh(v / v_eps): (coordinate, F, v_eps, rotor side or None).
+        # The drivetrain's (a newer parameter, absent from older parameter sets) switches at
+        # the same speed at the nut as the guides' at the skip.
+        self.coulomb: list[tuple[int, float, float, int | None]] = []
+        if p.guide_friction_n > 0:
+            self.coulomb.append((mo.skip, p.guide_friction_n,
+                                 FRICTION_SMOOTHING * p.hoist_speed_m_s, None))
+        drivetrain = getattr(p, "drivetrain_friction_n_m", 0.0)
+        if drivetrain > 0:
+            eps = FRICTION_SMOOTHING * p.hoist_speed_m_s / p.transmission_m_rad
+            self.coulomb += [(r, drivetrain, eps, i) for i, r in enumerate(mo.rotor)]
+        if method != "auto" and method not in METHODS:
+            raise BadInput("method", f"must be one of auto, {', '.join(METHODS)} "
+                                     f"(got {method!r})")
+        if method == "expm" and self.coulomb:
+            raise BadInput("method", "expm needs a linear plant: Coulomb friction "
+                                     "(guide_friction_n or drivetrain_friction_n_m > 0) "
+                                     "requires a solve_ivp method (or auto)")
+        self.methods_used: set[str] = set()
+        self.p, self.method = p, method
+        self.n = n = mo.n
+        self.nx = 2 * n + 2
+        self.period = p.control_period_s
+        self.x = np.zeros(self.nx)
+        self.l_v = np.full(2, p.vertical_rope_length_m)
+        self.delta = np.zeros(2)
+        self.f_af3 = np.ones(2)
+        self.ema_offset = np.zeros(2)
+        self.brakes = np.zeros(2, dtype=bool)
+        self.efficiency = np.ones(2)
+        self.hold_torque = 0.0
+        self.w = np.zeros(6)
+        self.w[0] = 1.0
+        self._dirty = True
+        self._a = self._b = self._gamma = None
+        self._uses = 0
+        self.meas = Measurements.zeros()
+        self.atol = self._atol()
+        self.steps_taken = 0
+
+    # ---------------------------------------------------------------- equilibrium
+    def solve_equilibrium(self) -> Equilibrium:
+        """Static equilibrium at t = 0, drum and rotors held at zero: the linear solve
+        K_ff q_f = F_f on the free coordinates (as ``MujocoPlant.solve_equilibrium``). The
+        drum's holding torque balances the residual on the drum; the rotor holding currents
+        balance the screw load z F_ema."""
+        mo = self.model
+        _, _, k = mo.matrices(self.l_v, self.f_af3)
+        f = mo.gravity(self.l_v)
+        held = [mo.drum] + mo.rotor
+        free = np.setdiff1d(np.arange(self.n), held)
+        q = np.zeros(self.n)
+        q[free] = np.linalg.solve(k[np.ix_(free, free)], f[free])
+        resid = f - k @ q
+        self.hold_torque = float(-resid[mo.drum])
+        current = -resid[mo.rotor] / self.p.torque_constant_n_m_a
+        self._dirty = True
+        x = np.zeros(self.nx)
+        x[:self.n] = q
+        return Equilibrium(q.copy(), current, self.hold_torque, self._tension(x))
+
+    def reset(self, eq: Equilibrium, hold_current: bool) -> None:
+        """State at the equilibrium, at rest; rotors held by current (or by brakes)."""
+        self.x[:] = 0.0
+        self.x[:self.n] = eq.qpos
+        self.hold_torque = eq.drum_torque_n_m
+        if hold_current:
+            self.x[2 * self.n:] = eq.current_a
+            self.w[4:] = eq.current_a
+        self._dirty = True
+
+    # ---------------------------------------------------------------- accessors
+    def _tension(self, x: np.ndarray) -> np.ndarray:
+        n, mo, p = self.n, self.model, self.p
+        q, v = x[:n], x[n:2 * n]
+        return np.array([p.link_stiffness_n_m * (lv @ q) + p.link_damping_n_s_m * (lv @ v)
+                         for lv in mo.link_vectors])
+
+    def tension(self) -> np.ndarray:
+        """Rope tensions at the links (load cells), N: k_cn stretch + c_cn rate."""
+        return self._tension(self.x)
+
+    def measure(self) -> Measurements:
+        """Fill the (reused) measurement record (controllers.base): F_cn, theta_hs, theta_hs',
+        d_s, d_s', F_ema = k_ema (f z theta_hs - d_s - offset) + c_ema rate, i_q."""
+        p, mo, n, x, ms = self.p, self.model, self.n, self.x, self.meas
+        q, v = x[:n], x[n:2 * n]
+        ms.tension_n[:] = self._tension(x)
+        for i in range(2):
+            r, c = mo.rotor[i], mo.carriage[i]
+            fz = self.f_af3[i] * p.transmission_m_rad
+            ms.motor_angle_rad[i] = q[r]
+            ms.motor_speed_rad_s[i] = v[r]
+            ms.carriage_position_m[i] = q[c]
+            ms.carriage_velocity_m_s[i] = v[c]
+            ms.ema_force_n[i] = (p.ema_stiffness_n_m * (fz * q[r] - q[c] - self.ema_offset[i]) +
+                                 p.ema_damping_n_s_m * (fz * v[r] - v[c]))
+        ms.current_a[:] = x[2 * n:]
+        return ms
+
+    def coordinates(self) -> np.ndarray:
+        return self.x[:self.n].copy()
+
+    def skip_position(self) -> float:
+        return float(self.x[self.model.skip])
+
+    def skip_roll(self) -> float:
+        return float(self.x[self.model.roll])
+
+    def drum_angle(self) -> float:
+        return float(self.x[self.model.drum])
+
+    def motor_torque(self) -> np.ndarray:
+        """Electromagnetic torque produced at the rotor, N m (after efficiency faults)."""
+        return self.p.torque_constant_n_m_a * self.efficiency * self.x[2 * self.n:]
+
+    # ---------------------------------------------------------------- run-time updates
+    def set_vertical_lengths(self, l_v: np.ndarray) -> None:
+        if np.any(l_v != self.l_v):
+            self.l_v[:] = l_v
+            self._dirty = True
+
+    def set_winding_offsets(self, delta: np.ndarray) -> None:
+        if np.any(delta != self.delta):
+            self.delta[:] = delta
+            self._dirty = True
+
+    def set_drum_reference(self, theta: float, omega: float) -> None:
+        self.w[1] = theta + self.model.kv / self.model.kp * omega
+
+    def set_currents(self, i_cmd: np.ndarray) -> None:
+        lim = self.p.current_limit_a
+        self.w[4:] = np.clip(i_cmd, -lim, lim)
+
+    def set_efficiency(self, factor: np.ndarray) -> None:
+        if np.any(factor != self.efficiency):
+            self.efficiency[:] = factor
+            self._dirty = True
+
+    def set_resistance(self, torque: np.ndarray) -> None:
+        self.w[2:4] = torque
+
+    def set_brakes(self, on: np.ndarray) -> None:
+        on = np.asarray(on, dtype=bool)
+        if np.any(on != self.brakes):
+            self.brakes[:] = on
+            self._dirty = True
+
+    def set_transmission(self, f_af3: np.ndarray) -> None:
+        """f_af3 (2,); the nut offset is re-based so F_ema is continuous at a change."""
+        changed = f_af3 != self.f_af3
+        if not changed.any():
+            return
+        theta = self.x[self.model.rotor]
+        z = self.p.transmission_m_rad
+        self.ema_offset += np.where(changed, (f_af3 - self.f_af3) * z * theta, 0.0)
+        self.f_af3[:] = f_af3
+        self._dirty = True
+
+    # ---------------------------------------------------------------- dynamics
+    def system(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of x' = A x + B w over the current sample interval."""
+        if not self._dirty and self._a is not None:
+            return self._a, self._b
+        p, mo, n = self.p, self.model, self.n
+        m, c, k = mo.matrices(self.l_v, self.f_af3, self.brakes, servo=True)
+        f0 = mo.gravity(self.l_v)
+        k_cat = p.rope_ea_n * catenary_segments(p) / p.catenary_length_m
+        for i in range(2):
+            f0 -= k_cat * self.delta[i] * mo.first_catenary[i]      # 1/2 k (e + delta)^2
+            f0 += p.ema_stiffness_n_m * self.ema_offset[i] * mo.ema_link_vector(i, self.f_af3[i])
+        f0[mo.drum] += self.hold_torque
+        forces = np.zeros((n, 5))     # columns: constant, drum ctrl, f_af1 (2), motor i_q (2)
+        forces[:, 0] = f0
+        forces[mo.drum, 1] = mo.kp
+        kt = p.torque_constant_n_m_a
+        minv = np.linalg.inv(m)
+        a = np.zeros((self.nx, self.nx))
+        b = np.zeros((self.nx, 6))
+        a[:n, n:2 * n] = np.eye(n)
+        a[n:2 * n, :n] = -minv @ k
+        a[n:2 * n, n:2 * n] = -minv @ c
+        for i in range(2):
+            r = mo.rotor[i]
+            forces[r, 2 + i] = -1.0                                  # opposes + rotation
+            a[n:2 * n, 2 * n + i] = minv[:, r] * kt * self.efficiency[i]
+            a[2 * n + i, 2 * n + i] = -1.0 / p.current_loop_time_s
+            b[2 * n + i, 4 + i] = 1.0 / p.current_loop_time_s
+        b[n:2 * n, :4] = minv @ forces[:, :4]
+        self._a, self._b, self._minv = a, b, minv
+        self._gamma, self._uses = None, 0
+        self._dirty = False
+        return a, b
+
+    def _increment(self, f: np.ndarray) -> np.ndarray:
+        """x(T) - x(0) = Gamma_1 f(x(0)), Gamma_1 = integral_0^T expm(A s) ds: the exact LTI
+        step in increment form, so the round-off of expm's scaling and squaring (~2^22
+        squarings for a braked rotor) multiplies the small increment, not the state."""
+        nx, t = self.nx, self.period
+        if self._gamma is None and self._uses > 0:      # A held for a second sample: cache
+            z = np.zeros((2 * nx, 2 * nx))
+            z[:nx, :nx] = self._a * t
+            z[:nx, nx:] = np.eye(nx) * t
+            self._gamma = scipy.linalg.expm(z)[:nx, nx:]
+        self._uses += 1
+        if self._gamma is not None:
+            return self._gamma @ f
+        z = np.zeros((nx + 1, nx + 1))
+        z[:nx, :nx] = self._a * t
+        z[:nx, nx] = f * t
+        return scipy.linalg.expm(z)[:nx, nx]
+
+    def _atol(self) -> np.ndarray:
+        p, mo, n = self.p, self.model, self.n
+        u0 = ATOL_FRACTION * 0.5 * p.conveyance_weight_n / p.link_stiffness_n_m
+        scale = np.ones(n)
+        scale[mo.drum] = p.drum_radius_m
+        for i, side in enumerate(SIDES):
+            scale[mo.index[f"{side}_sheave_hinge"]] = p.sheave_radius_m
+            scale[mo.rotor[i]] = p.transmission_m_rad
+        scale[mo.roll] = p.rope_spacing_m / 2
+        atol_q = u0 / scale
+        return np.concatenate([atol_q, atol_q / p.control_period_s,
+                               np.full(2, 1e-9 * p.current_limit_a)])
+
+    def active_friction(self) -> list[tuple[int, float, float, int | None]]:
+        """The Coulomb terms acting over this interval: a braked rotor's drivetrain friction
+        is left out (the brake holds the rotor to a creep of torque/brake ~1e-7 rad/s on the
+        lab rig, where F tanh(v/v_eps) would be ~1e-6 F)."""
+        return [c for c in self.coulomb if c[3] is None or not self.brakes[c[3]]]
+
+    def interval_method(self) -> str:
+        """The propagator for this interval. ``auto``: ``expm`` while no Coulomb term acts,
+        else LSODA (fastest here), but Radau while a rotor is braked: LSODA's stiffness
+        detection misses the braked rotor's -brake/J_hs ~ -2.5e9 1/s eigenvalue and it crawls
+        in its non-stiff mode (~1600 steps per sample, measured)."""
+        if self.method != "auto":
+            return self.method
+        if not self.active_friction():
+            return "expm"
+        return "Radau" if self.brakes.any() else "LSODA"
+
+    def advance(self) -> None:
+        """Integrate over one sample period with every input and parameter held."""
+        a, b = self.system()
+        method = self.interval_method()
+        self.methods_used.add(method)
+        if method == "expm":
+            self.x = self.x + self._increment(a @ self.x + b @ self.w)
+            return
+        bw = b @ self.w
+        n = self.n
+        friction = self.active_friction()
+        if friction:
+            minv = self._minv
+            terms = [(n + j, force * minv[:, j], eps) for j, force, eps, _ in friction]
+
+            def fun(t: float, x: np.ndarray) -> np.ndarray:
+                dx = a @ x + bw
+                for iv, col, eps in terms:
+                    dx[n:2 * n] -= col * math.tanh(x[iv] / eps)
+                return dx
+
+            def jac(t: float, x: np.ndarray) -> np.ndarray:
+                jm = a.copy()
+                for iv, col, eps in terms:
+                    jm[n:2 * n, iv] -= col * (1.0 - math.tanh(x[iv] / eps) ** 2) / eps
+                return jm
+        else:
+            def fun(t: float, x: np.ndarray) -> np.ndarray:
+                return a @ x + bw
+            jac = a
+        if method == "LSODA" and not callable(jac):
+            const = jac
+            jac = lambda t, x: const  # noqa: E731  (scipy's LSODA rejects an array jac)
+        sol = scipy.integrate.solve_ivp(fun, (0.0, self.period), self.x, method=method,
+                                        rtol=RTOL, atol=self.atol, jac=jac)
+        if not sol.success:
+            raise SimulationDiverged(float("nan"), f"solve_ivp ({method})", sol.message)
+        self.steps_taken += sol.t.size - 1
+        self.x = sol.y[:, -1].copy()
+
+
+def simulate_ode(p: PlantParams, controller: Controller, faults: list[Fault], duration_s: float,
+                 seed: int = 0, meta: dict | None = None,
+                 telemetry_keys: dict[str, int] | None = None,
+                 method: str = "auto") -> Rollout:
+    """Run the ODE plant for ``duration_s`` with ``controller`` sampled at 1 kHz (ZOH), the
+    counterpart of ``twin.rollout.simulate``: same schedules, same seed spawning (winding
+    disturbance, sensor noise), same per-sample order and records. ``method``: ``"auto"``
+    (per interval, see :meth:`OdePlant.interval_method`), ``"expm"``, or a ``solve_ivp``
+    method for every interval; ``meta["ode_method"]`` lists those used."""
+    plant = OdePlant(p, method)
+    eq = plant.solve_equilibrium()
+    plant.reset(eq, hold_current=not controller.brakes_on)
+    period = p.control_period_s
+    n = int(round(duration_s / period))
+    times = np.arange(n) * period
+    winding_rng, sensor_rng = (np.random.default_rng(s)
+                               for s in np.random.SeedSequence(seed).spawn(2))
+    drum = DrumSchedule.build(p, times, winding_rng)
+    schedule = FaultSchedule.build(faults, times)
+    controller.reset()
+    rec = empty_rollout(n, plant.n, eq.tension_n,
+                        telemetry_keys or getattr(controller, "telemetry_keys", {}))
+    rec.fault_injected[:] = schedule.injected()
+    rec.vertical_length_m[:] = drum.vertical_length
+    rec.time_s[:] = times
+    rec.meta = dict(meta or {})
+    rec.meta["plant"] = "ode"
+    t0 = time.perf_counter()
+    try:
+        with single_threaded_blas():
+            _run(plant, controller, drum, schedule, rec, sensor_rng)
+    except SimulationDiverged as e:
+        e.rollout = rec
+        raise
+    finally:
+        rec.wall_s = time.perf_counter() - t0
+        used = sorted(plant.methods_used)
+        rec.meta["ode_method"] = "+".join(used)
+        rec.meta["ode_rtol"] = RTOL if used != ["expm"] else None
+    return rec
+
+
+def _run(plant: OdePlant, controller: Controller, drum: DrumSchedule, schedule: FaultSchedule,
+         rec: Rollout, sensor_rng: np.random.Generator) -> None:
+    """The sampled loop, in ``twin.rollout.SampledLoop``'s order: drum reference, rope
+    lengths and winding, faults, measure, divergence check, sensor corruption, controller,
+    record, then the held inputs over one period."""
+    p, period, n = plant.p, plant.period, rec.samples
+    brakes = controller.brakes_on
+    limit = BLOWUP_FACTOR * max(float(np.abs(rec.static_tension_n).max()), 1.0)
+    noise = p.tension_noise_n
+    quantum = 2 * math.pi / p.encoder_counts_per_rev if p.encoder_counts_per_rev else 0.0
+    for k in range(n):
+        t = k * period
+        plant.set_drum_reference(drum.theta_ref[k], drum.omega_ref[k])
+        plant.set_vertical_lengths(drum.vertical_length[k])
+        plant.set_winding_offsets(drum.winding_offset[k])
+        plant.set_efficiency(schedule.efficiency[k])
+        plant.set_brakes(schedule.stuck[k] | brakes)
+        plant.set_resistance(schedule.resistance[k])
+        plant.set_transmission(schedule.transmission[k])
+        y = plant.measure()
+        if not (np.all(np.isfinite(plant.x)) and np.all(np.abs(y.tension_n) < limit)):
+            bad = int(np.argmax(~(np.abs(y.tension_n) < limit)))
+            raise SimulationDiverged(t, f"{SIDES[bad]} rope tension (N)",
+                                     float(y.tension_n[bad]))
+        if noise or quantum:
+            y = y.copy()
+            if noise:
+                y.tension_n += noise * sensor_rng.standard_normal(2)
+            if quantum:
+                y.motor_angle_rad[:] = np.round(y.motor_angle_rad / quantum) * quantum
+        u = controller.step(t, y)
+        plant.set_currents(u)
+        rec.tension_n[k] = y.tension_n
+        rec.current_cmd_a[k] = u
+        rec.current_a[k] = y.current_a
+        rec.carriage_m[k] = y.carriage_position_m
+        rec.motor_speed_rad_s[k] = y.motor_speed_rad_s
+        rec.ema_force_n[k] = y.ema_force_n
+        rec.skip_roll_rad[k] = plant.skip_roll()
+        rec.skip_position_m[k] = plant.skip_position()
+        rec.drum_angle_rad[k] = plant.drum_angle()
+        rec.motor_torque_n_m[k] = plant.motor_torque()
+        if k % FRAME_EVERY == 0:
+            rec.frame_qpos[k // FRAME_EVERY] = plant.x[:plant.n]
+        for key, value in controller.telemetry.items():
+            if key in rec.telemetry:
+                rec.telemetry[key][k] = value
+        rec.samples_done = k + 1
+        plant.advance()

@@ -1,0 +1,235 @@
+"""``hoist-twin validate``: the MuJoCo twin against the analytic ODE plant (``twin.ode``).
+
+Every case runs with one rope segment per span, where the MJCF and the ODE describe the same
+physics (SPEC Sec. 8), from the same parameter set, seed and schedules. The ODE is the
+reference: a trace's NRMSE is rms(MJCF - ODE) / (max - min of the ODE trace); a scalar's is
+the largest |MJCF/ODE - 1|. Each case states its tolerance (at most 5 %) and why.
+
+Cases (CONTRACT ``validate --json``; ``reason`` and the reference values are extensions):
+
+a. static equilibrium tensions;
+b. open-loop EMA current step on the left EMA, drum at rest, rotors free (a tiny controller
+   holds the measured holding currents and adds the step after 0.1 s): the tension difference;
+c. drum hoisting ramp with the brakes on (``none``): both rope tensions;
+d. closed loop, ``afodst`` on condition 2 (``pid`` if afodst is not available, named so):
+   the tension difference;
+e. the lowest natural frequencies, drum held and brakes on: ``twin.modes`` (MJCF linearized
+   with mjd_transitionFD) against the eigenvalues of the ODE's linearization;
+f. only when the parameter set has drivetrain Coulomb friction (``drivetrain_friction_n_m``):
+   case d with that friction, compared by the closed-loop rms. Cases b, c and d run without
+   it: SPEC's EMA (eqs 7-9) has none (and in c the braked rotors carry it no load), and
+   MuJoCo's ``frictionloss`` is a soft constraint while the ODE's is a (smoothed) Coulomb law,
+   so this case isolates that one difference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from controllers import CONTROLLERS
+from controllers.base import Measurements
+from controllers.none import NoControl
+from twin import modes, ode
+from twin.errors import SimulationDiverged
+from twin.faults import condition_faults
+from twin.params import PlantParams, preset
+from twin.plant import MujocoPlant
+from twin.rollout import Rollout, make_controller, simulate
+
+STEP_AT_S = 0.1
+STEP_DURATION_S = 1.0
+STEP_TENSION_RISE = 0.05        # the current step raises the left tension by ~5 % at rest
+RUN_S = 12.0                    # the paper's run length
+MODES_COMPARED = 8
+
+
+class CurrentStep:
+    """Open-loop EMA test input: hold the currents measured at t = 0 (the rotors' holding
+    currents), then add ``step_a`` on the left EMA from ``at_s``. Rotors free (no brakes)."""
+
+    name = "current-step"
+    brakes_on = False
+    telemetry: dict[str, Any] = {}
+    telemetry_keys: dict[str, int] = {}
+
+    def __init__(self, step_a: float, at_s: float = STEP_AT_S):
+        self.step_a, self.at_s = step_a, at_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.hold: np.ndarray | None = None
+
+    def step(self, t: float, y: Measurements) -> np.ndarray:
+        if self.hold is None:
+            self.hold = y.current_a.copy()
+        u = self.hold.copy()
+        if t >= self.at_s - 1e-12:
+            u[0] += self.step_a
+        return u
+
+
+def nrmse(x: np.ndarray, ref: np.ndarray) -> float:
+    """rms(x - ref) / (max - min of ref)."""
+    span = float(np.ptp(ref))
+    return float(np.sqrt(np.mean((x - ref) ** 2)) / span) if span > 0 else math.inf
+
+
+def _without_drivetrain_friction(p: PlantParams) -> PlantParams:
+    if getattr(p, "drivetrain_friction_n_m", 0.0):
+        return dataclasses.replace(p, drivetrain_friction_n_m=0.0)
+    return p
+
+
+def _case(name: str, quantity: str, value: float, tolerance: float, reason: str,
+          **extra: Any) -> dict[str, Any]:
+    return {"name": name, "quantity": quantity, "nrmse": float(value), "tolerance": tolerance,
+            "passed": bool(value <= tolerance), "reason": reason, **extra}
+
+
+def _both(p: PlantParams, make: Callable[[], Any], faults: list, duration: float,
+          seed: int = 0) -> tuple[Rollout, Rollout]:
+    return (simulate(p, make(), faults, duration, seed),
+            ode.simulate_ode(p, make(), faults, duration, seed))
+
+
+def _diff(r: Rollout) -> np.ndarray:
+    t = r.tension_n[: r.samples_done]
+    return t[:, 0] - t[:, 1]
+
+
+def case_static(p: PlantParams) -> dict[str, Any]:
+    mj = MujocoPlant.from_params(p).solve_equilibrium().tension_n
+    od = ode.OdePlant(p).solve_equilibrium().tension_n
+    err = float(np.max(np.abs(mj / od - 1)))
+    return _case("a. static equilibrium tensions", "F_cn(1), F_cn(2) at t = 0, max relative "
+                 "error", err, 1e-6, "the same linear static equations; only round-off and the "
+                 "MJCF's 1e-9 kg placeholder bodies differ",
+                 mujoco_n=mj.tolist(), ode_n=od.tolist())
+
+
+def case_current_step(p: PlantParams) -> dict[str, Any]:
+    p = _without_drivetrain_friction(p.replace(hoist_distance_m=0.0))
+    static = ode.OdePlant(p).solve_equilibrium().tension_n[0]
+    step = STEP_TENSION_RISE * static * (1 + p.sin_qx) * p.transmission_m_rad / \
+        p.torque_constant_n_m_a
+    mj, od = _both(p, lambda: CurrentStep(step), [], STEP_DURATION_S)
+    return _case("b. open-loop EMA current step (left), drum at rest", "tension difference "
+                 f"F_cn(1) - F_cn(2) after a {step:.3g} A step at {STEP_AT_S:g} s, NRMSE over "
+                 "the ODE trace's range", nrmse(_diff(mj), _diff(od)), 0.01,
+                 "1 %: only MuJoCo's step error remains (implicitfast, omega_max dt = 0.5: "
+                 "first order in dt in the damping, a 1-step lag of the current)",
+                 step_a=step, ode_range_n=float(np.ptp(_diff(od))))
+
+
+def case_hoisting(p: PlantParams) -> list[dict[str, Any]]:
+    # the braked rotors creep at ~1e-7 rad/s: drivetrain friction carries no load here
+    p = _without_drivetrain_friction(p)
+    duration = min(RUN_S, _cycle_s(p))
+    mj, od = _both(p, NoControl, [], duration)
+    n = mj.samples_done
+    out = []
+    for i, side in enumerate(("left", "right")):
+        out.append(_case(f"c. hoisting ramp, brakes on: {side} tension", f"F_cn({i + 1}) over "
+                         f"{duration:g} s of the hoisting profile (winding disturbance on, "
+                         "seed 0), NRMSE over the ODE trace's range",
+                         nrmse(mj.tension_n[:n, i], od.tension_n[:n, i]), 0.01,
+                         "1 %: same schedules; MuJoCo's step error and its one-step lag of "
+                         "the rope-length updates remain", ode_range_n=float(np.ptp(
+                             od.tension_n[:n, i]))))
+    return out
+
+
+def _cycle_s(p: PlantParams) -> float:
+    """End of the hoisting profile plus 0.5 s at rest."""
+    v = min(p.hoist_speed_m_s, math.sqrt(p.hoist_distance_m * p.hoist_accel_m_s2))
+    cruise = max(p.hoist_distance_m - v * v / p.hoist_accel_m_s2, 0.0) / v
+    return p.hoist_start_s + 2 * v / p.hoist_accel_m_s2 + cruise + 0.5
+
+
+def closed_loop_controller() -> str:
+    return "afodst" if "afodst" in CONTROLLERS else "pid"
+
+
+def _make(name: str, p: PlantParams, preset_name: str) -> Any:
+    """``make_controller`` for the preset (its gains scaled off the lab rig where the rollout
+    module supports that)."""
+    if "preset" in inspect.signature(make_controller).parameters:
+        return make_controller(name, p, preset=preset_name)
+    return make_controller(name, p)
+
+
+def case_closed_loop(p: PlantParams, with_friction: bool = False,
+                     preset_name: str = "lab") -> dict[str, Any]:
+    name = closed_loop_controller()
+    label = name if name == "afodst" else "pid (afodst not available)"
+    faults = condition_faults(2, RUN_S)
+    if not with_friction:
+        p = _without_drivetrain_friction(p)
+    try:
+        mj, od = _both(p, lambda: _make(name, p, preset_name), faults, RUN_S)
+    except SimulationDiverged as e:
+        return _case(f"{'f' if with_friction else 'd'}. closed loop, {label}, condition 2",
+                     "diverged", math.inf, 0.05, str(e))
+    rms_mj, rms_od = mj.metrics()["rms_n"], od.metrics()["rms_n"]
+    extra = {"controller": name, "mujoco_rms_n": rms_mj, "ode_rms_n": rms_od}
+    if with_friction:
+        f = p.drivetrain_friction_n_m
+        return _case(f"f. closed loop, {label}, condition 2, drivetrain friction {f:g} N m",
+                     "rms of the tension difference over 12 s, relative error",
+                     abs(rms_mj / rms_od - 1), 0.05,
+                     "5 %: the SPEC dynamics agree (case d); what remains is MuJoCo's soft "
+                     "frictionloss constraint against the ODE's Coulomb law", **extra)
+    return _case(f"d. closed loop, {label}, condition 2", "tension difference over 12 s, "
+                 "NRMSE over the ODE trace's range", nrmse(_diff(mj), _diff(od)), 0.05,
+                 "5 %: MuJoCo's step error, first order in dt (measured on the lab rig: "
+                 "halves with each halving of dt), fed back through the controller", **extra)
+
+
+def case_modes(p: PlantParams) -> dict[str, Any]:
+    f_mj = modes.natural_frequencies_hz(p)
+    f_od = ode.natural_frequencies_hz(p)
+    k = min(MODES_COMPARED, len(f_mj), len(f_od))
+    err = float(np.max(np.abs(f_mj[:k] / f_od[:k] - 1))) if len(f_mj) == len(f_od) \
+        else math.inf
+    return _case(f"e. lowest {k} natural frequencies, drum held, brakes on",
+                 "|s|/2 pi of the oscillatory modes, max relative error", err, 0.01,
+                 "1 %: same M, C, K (the dropped drum cross inertia does not enter with the "
+                 "drum held); the MJCF's discrete-time eigenvalues carry implicitfast's "
+                 "first-order damping error at dt/4 (~0.1 %)",
+                 mujoco_hz=f_mj[:k].tolist(), ode_hz=f_od[:k].tolist())
+
+
+def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = print,
+                   friction_case: bool = True) -> dict[str, Any]:
+    """All cases on ``preset_name`` with one rope segment; prints a table as it goes.
+    ``friction_case=False`` leaves out case f (the slowest: the ODE with Coulomb friction is
+    integrated by solve_ivp)."""
+    p = preset(preset_name).replace(rope_segments=1)
+    print_fn(f"MJCF vs ODE, preset {preset_name}, one rope segment per span "
+             "(reference: the ODE)")
+    print_fn(f"  {'case':<62} {'nrmse':>10} {'tol':>8}  result  wall")
+    cases: list[dict[str, Any]] = []
+    steps: list[Callable[[], list[dict[str, Any]] | dict[str, Any]]] = [
+        lambda: case_static(p), lambda: case_current_step(p), lambda: case_hoisting(p),
+        lambda: case_closed_loop(p, preset_name=preset_name), lambda: case_modes(p)]
+    if friction_case and getattr(p, "drivetrain_friction_n_m", 0.0):
+        steps.append(lambda: case_closed_loop(p, with_friction=True, preset_name=preset_name))
+    for run in steps:
+        t0 = time.perf_counter()
+        got = run()
+        wall = time.perf_counter() - t0
+        for c in got if isinstance(got, list) else [got]:
+            cases.append(c)
+            print_fn(f"  {c['name']:<62} {c['nrmse']:>10.3g} {c['tolerance']:>8.3g}  "
+                     f"{'pass' if c['passed'] else 'FAIL':<6}  {wall:.1f} s")
+    failed = [c["name"] for c in cases if not c["passed"]]
+    print_fn("all cases pass" if not failed else f"{len(failed)} case(s) fail: " +
+             "; ".join(failed))
+    return {"preset": preset_name, "cases": cases}
