@@ -7,12 +7,13 @@ point scored by 12 s lab rollouts on condition 1 with a tuning seed (1) that dif
 evaluation seed (0) of ``table2``; the best point wins. Objective: the worst rms of the
 tension difference (N) over the EMA torque constant at 0.5, 1 and 2 times nominal (the
 controller keeps its nominal design model): a symmetric 6 dB gain margin. A run that diverges
-or leaves the 10 % band scores infinity. Without the margin, nominal-only tuning picked gains at the edge of stability, which went
-unstable late in the hoist (short, stiff rope) once a fault changed the loop (measured: PID
-and AFSMC oscillating to > 100 N in conditions 2-4). Every controller gets the same budget and
-the same number of tuned gains (four). For AFODST the fault-indicator scale is set before the
-search from the healthy indicator level of the hand design's condition-1 run (no fault
-information is used) and kept for every candidate, so the stored gains are the ones scored.
+or leaves the 10 % band scores infinity. Without the margin, nominal-only tuning picked gains
+at the edge of stability, which went unstable late in the hoist (short, stiff rope) once a
+fault changed the loop (measured: PID and AFSMC oscillating to > 100 N in conditions 2-4).
+Every controller gets the same budget and the same number of tuned gains (four). For AFODST
+the fault-indicator scale is set before the search from the healthy indicator level of the
+hand design's condition-1 run (no fault information is used) and kept for every candidate, so
+the stored gains are the ones scored.
 
 Reproduce the stored defaults with ``hoist-twin tune`` (controllers/tuned_gains.json).
 """
