@@ -95,7 +95,7 @@
       </body>
     </body>
     <body name="left_rotor" pos="-0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2"/>
+      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00050000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>
@@ -175,7 +175,7 @@
       </body>
     </body>
     <body name="right_rotor" pos="0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2"/>
+      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00050000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>
@@ -266,8 +266,8 @@
   </tendon>
   <actuator>
     <general name="drum_servo" joint="drum_hinge" gainprm="157913670.41742972" biastype="affine" biasprm="1661499.3677142637 -157913670.41742972 -17592918.86010284"/>
-    <general name="left_ema_motor" joint="left_rotor_hinge" gear="6" dyntype="filterexact" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
-    <general name="right_ema_motor" joint="right_rotor_hinge" gear="6" dyntype="filterexact" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
+    <general name="left_ema_motor" joint="left_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
+    <general name="right_ema_motor" joint="right_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
     <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
     <motor name="right_resistance_fault" joint="right_rotor_hinge" gear="1"/>
     <general name="left_static_weight" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>

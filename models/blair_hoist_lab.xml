@@ -35,7 +35,7 @@
       </body>
     </body>
     <body name="left_rotor" pos="-0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001"/>
+      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00040000000000000002 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>
@@ -55,7 +55,7 @@
       </body>
     </body>
     <body name="right_rotor" pos="0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001"/>
+      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00040000000000000002 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>
@@ -86,8 +86,8 @@
   </tendon>
   <actuator>
     <general name="drum_servo" joint="drum_hinge" gainprm="15791.367041742973" biastype="affine" biasprm="4.5437431167309112 -15791.367041742973 -175.92918860102841"/>
-    <general name="left_ema_motor" joint="left_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
-    <general name="right_ema_motor" joint="right_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
+    <general name="left_ema_motor" joint="left_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
+    <general name="right_ema_motor" joint="right_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
     <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
     <motor name="right_resistance_fault" joint="right_rotor_hinge" gear="1"/>
     <general name="left_static_weight" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>

@@ -149,11 +149,18 @@ def test_stuck_fault_holds_the_rotor(lab):
 
 
 def test_transmission_fault_keeps_ema_force_continuous(lab):
-    win = (0.4, 0.7)
-    r = _pid_run(lab, [Fault("left", "transmission", 0.5, *win)])
+    """At the switch the nut is re-based so F_ema does not jump; a re-base applied to the
+    reading one sample early would show a jump of k_ema (1 - f_af3) z theta_hs."""
+    win = (2.0, 2.6)
+    r = _pid_run(lab, [Fault("left", "transmission", 0.5, *win)], duration=3.0)
+    k_on, k_off = (int(round(t / lab.control_period_s)) for t in win)
+    theta = np.cumsum(r.motor_speed_rad_s[:, 0]) * lab.control_period_s
+    bug = lab.ema_stiffness_n_m * 0.5 * lab.transmission_m_rad * abs(theta[k_on])
+    assert bug > 0.05                                   # the rotor has turned: the check bites
     jumps = np.abs(np.diff(r.ema_force_n[:, 0]))
-    k_on = int(round(win[0] / lab.control_period_s))
-    assert jumps[k_on - 1] < 5 * np.median(jumps[k_on - 50:k_on - 1]) + 1e-6
+    typical = np.median(jumps[k_on - 100:k_on - 1]) + np.median(jumps[k_on + 5:k_off - 5])
+    assert jumps[k_on - 1] < max(0.2 * bug, 5 * typical)
+    assert jumps[k_off - 1] < max(0.2 * bug, 5 * typical)
 
 
 def test_same_seed_same_trace_other_seed_differs(lab):

@@ -14,16 +14,16 @@ Dask worker is best started with one thread per process (``dask worker ADDRESS -
 from __future__ import annotations
 
 import hashlib
-import threading
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
 from twin.errors import BadInput
+from twin.rollout import CALLBACK_LOCK
 
 LOCAL_CLUSTER = "local-cluster"     # start a dask LocalCluster in-process (tests, one machine)
-SIMULATION_LOCK = threading.Lock()  # serializes rollouts between threads of one process
+SIMULATION_LOCK = CALLBACK_LOCK     # serializes rollouts between threads of one process
 
 
 def case_seed(campaign_seed: int, identity: str) -> int:

@@ -252,9 +252,15 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
         L.append(f'    <body name="{side}_rotor" pos="{_g(x)} {_g(r_s)} '
                  f'{_g(h - 3.5 * r_s)}">')
         if not opts.rotors_held:
+            # Drivetrain Coulomb friction. MuJoCo's default friction constraint (solref 0.02 s,
+            # solimp 0.9) lets this light rotor creep like a ~0.04 N m s/rad damper while it
+            # should stick (measured against twin/ode.py); a stiff constraint (time constant
+            # 2 dt, impedance 0.99-0.999) makes it hold.
             L.append(f'      <joint name="{side}_rotor_hinge" type="hinge" axis="0 0 1" '
                      f'damping="{_g(p.motor_damping_n_m_s_rad)}" '
-                     f'frictionloss="{_g(p.drivetrain_friction_n_m)}"/>')
+                     f'frictionloss="{_g(p.drivetrain_friction_n_m)}" '
+                     f'solreffriction="{_g(2 * timestep_s)} 1" '
+                     f'solimpfriction="0.99 0.999 0.001 0.5 2"/>')
         L.append(f'      <inertial pos="0 0 0" mass="1" diaginertia="{_g(p.motor_inertia_kg_m2)} '
                  f'{_g(p.motor_inertia_kg_m2)} {_g(p.motor_inertia_kg_m2)}"/>')
         L.append(f'      <geom name="{side}_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" '
@@ -322,8 +328,10 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
     # motors first and side by side: the controller's currents are written as one slice
     if not opts.rotors_held:
         for side in SIDES:
+            # actearly: the torque uses the current at the end of the step (the lag state
+            # integrated first), not the one a physics step old
             L.append(f'    <general name="{side}_ema_motor" joint="{side}_rotor_hinge" '
-                     f'gear="{_g(kt)}" dyntype="filterexact" '
+                     f'gear="{_g(kt)}" dyntype="filterexact" actearly="true" '
                      f'dynprm="{_g(p.current_loop_time_s)}" gainprm="1" ctrllimited="true" '
                      f'ctrlrange="{_g(-p.current_limit_a)} {_g(p.current_limit_a)}"/>')
         for side in SIDES:

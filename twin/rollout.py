@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -70,15 +71,23 @@ def make_controller(name: str, p: PlantParams, gains_file: str | None = None,
     return CONTROLLERS[name](model, gains) if gains is not None else CONTROLLERS[name](model)
 
 
+# MuJoCo has one control-callback slot per process: two threads stepping rollouts at once
+# would call each other's controllers (or find the slot emptied: "py_mjcb_control is null").
+# Reentrant, so a caller may hold it around several rollouts.
+CALLBACK_LOCK = threading.RLock()
+
+
 @contextlib.contextmanager
 def control_callback(fn: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Iterator[None]:
-    """Install ``fn`` in MuJoCo's one global control slot and always remove it."""
-    previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(fn)
-    try:
-        yield
-    finally:
-        mujoco.set_mjcb_control(previous)
+    """Install ``fn`` in MuJoCo's one global control slot and always remove it; other threads
+    wait while it is installed."""
+    with CALLBACK_LOCK:
+        previous = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(fn)
+        try:
+            yield
+        finally:
+            mujoco.set_mjcb_control(previous)
 
 
 @dataclass
@@ -179,6 +188,14 @@ class SampledLoop:
             return
         k = self.k
         plant, faults = self.plant, self.faults
+        # Measure first: the sensors were computed before this callback with the model as it
+        # was, so schedule changes (e.g. a transmission re-base) act from this sample on.
+        y = plant.measure()
+        t0, t1 = y.tension_n
+        if not (abs(t0) < self.limit and abs(t1) < self.limit):
+            bad = 0 if not abs(t0) < self.limit else 1
+            raise SimulationDiverged(k * self.period, f"{SIDES[bad]} rope tension (N)",
+                                     float(y.tension_n[bad]))
         self.ctrl[self.servo] = self.drum_ctrl[k]
         if self.moving[k]:
             plant.set_vertical_row(self.vertical[k])
@@ -190,12 +207,6 @@ class SampledLoop:
             plant.set_resistance(faults.resistance[k])
         if self.transmission_on:
             plant.set_transmission(faults.transmission[k])
-        y = plant.measure()
-        t0, t1 = y.tension_n
-        if not (abs(t0) < self.limit and abs(t1) < self.limit):
-            bad = 0 if not abs(t0) < self.limit else 1
-            raise SimulationDiverged(k * self.period, f"{SIDES[bad]} rope tension (N)",
-                                     float(y.tension_n[bad]))
         if self.noise or self.quantum:
             y = self._corrupt(y)
         u = self.controller.step(k * self.period, y)

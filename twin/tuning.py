@@ -9,7 +9,8 @@ tension difference (N) over the EMA torque constant at 0.5, 1 and 2 times nomina
 controller keeps its nominal design model): a symmetric 6 dB gain margin. A run that diverges
 or leaves the 10 % band scores infinity. Without the margin, nominal-only tuning picked gains
 at the edge of stability, which went unstable late in the hoist (short, stiff rope) once a
-fault changed the loop (measured: PID and AFSMC oscillating to > 100 N in conditions 2-4).
+fault changed the loop (measured on an earlier twin whose drivetrain friction was too soft:
+PID and AFSMC oscillating to > 100 N in conditions 2-4).
 Every controller gets the same budget and the same number of tuned gains (four). For AFODST
 the fault-indicator scale is set before the search from the healthy indicator level of the
 hand design's condition-1 run (no fault information is used) and kept for every candidate, so
