@@ -45,6 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
     t2.add_argument("--figures", metavar="DIR")
     t2.add_argument("--record", metavar="DIR", help="one rerun recording per condition")
     t2.add_argument("--seed", type=int, default=0)
+    t2.add_argument("--duration", type=float, default=12.0, metavar="S",
+                    help="run length (default 12 s, the paper's)")
     va = sub.add_parser("validate", help="MJCF vs ODE validation")
     va.add_argument("--preset", choices=("lab", "deep-shaft"))
     va.add_argument("--json")
@@ -206,7 +208,10 @@ def cmd_table2(args: argparse.Namespace) -> int:
 
     with tqdm(total=len(table2.CONDITIONS) * len(table2.CONTROLLERS), desc="table2",
               file=sys.stderr) as bar:
-        rows, runs = table2.run_table2(seed=args.seed, progress=lambda: bar.update(1))
+        if not args.duration > 0:
+            raise BadInput("--duration", f"must be positive (got {args.duration})")
+        rows, runs = table2.run_table2(seed=args.seed, duration_s=args.duration,
+                                       progress=lambda: bar.update(1))
     md = table2.markdown(rows)
     if args.json:
         outputs.write_json({"rows": rows, "shape": table2.shape_summary(rows)}, args.json)

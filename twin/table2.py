@@ -108,6 +108,13 @@ def figures(runs: dict[tuple[int, str], Rollout], out_dir: str) -> list[str]:
     def d_f(r: Rollout) -> np.ndarray:
         return r.tension_n[:, 0] - r.tension_n[:, 1]
 
+    def save(fig, title: str, name: str) -> str:
+        fig.suptitle(title)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        return str(out / name)
+
     # Fig. 7: no faults
     fig, ax = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
     for j, c in enumerate(("afsmc", "afodst")):
@@ -126,11 +133,7 @@ def figures(runs: dict[tuple[int, str], Rollout], out_dir: str) -> list[str]:
     ax[1, 0].set(title="tension difference", ylabel="N", xlabel="t (s)")
     ax[1, 1].set(title="difference / mean tension (+-10 % band)", ylabel="%", xlabel="t (s)")
     ax[1, 0].legend()
-    fig.suptitle("Condition 1: no faults (cf. paper Fig. 7)")
-    fig.tight_layout()
-    paths.append(str(out / "fig7_no_faults.png"))
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save(fig, "Condition 1: no faults (cf. paper Fig. 7)", "fig7_no_faults.png"))
 
     # Figs. 8 and 10: fault conditions per controller
     for c, num in (("afsmc", 8), ("afodst", 10), ("pid", "8b")):
@@ -147,11 +150,8 @@ def figures(runs: dict[tuple[int, str], Rollout], out_dir: str) -> list[str]:
         _shade(ax[1, 1])
         ax[1, 1].set(title="tension difference", ylabel="N", xlabel="t (s)")
         ax[1, 1].legend()
-        fig.suptitle(f"{c.upper()} under right-EMA faults (shaded), cf. paper Fig. {num}")
-        fig.tight_layout()
-        paths.append(str(out / f"fig{num}_{c}_faults.png"))
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(save(fig, f"{c.upper()} under right-EMA faults (shaded), cf. paper "
+                          f"Fig. {num}", f"fig{num}_{c}_faults.png"))
 
     # Fig. 9: observer and allocation of AFODST
     fig, ax = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
@@ -177,9 +177,6 @@ def figures(runs: dict[tuple[int, str], Rollout], out_dir: str) -> list[str]:
     ax[2, 0].set(title="fault indicator, right minus left", xlabel="t (s)")
     ax[2, 1].set(title="allocation mu (left EMA's share)", xlabel="t (s)", ylim=(0, 1))
     ax[2, 1].legend()
-    fig.suptitle("AFODST fault observer and fuzzy allocation (cf. paper Fig. 9)")
-    fig.tight_layout()
-    paths.append(str(out / "fig9_observer_allocation.png"))
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save(fig, "AFODST fault observer and fuzzy allocation (cf. paper Fig. 9)",
+                      "fig9_observer_allocation.png"))
     return paths
