@@ -24,6 +24,13 @@ def _stored() -> dict[str, Any]:
     return json.loads(GAINS_FILE.read_text()).get("controllers", {})
 
 
+@lru_cache(maxsize=1)
+def _stored_presets() -> dict[str, Any]:
+    if not GAINS_FILE.exists():
+        return {}
+    return json.loads(GAINS_FILE.read_text()).get("presets", {})
+
+
 def from_dict(name: str, g: dict) -> Any:
     if name == "afodst":
         return AfodstGains.from_dict(g)

@@ -67,3 +67,14 @@ def test_run_accepts_a_gains_file(tmp_path, capsys):
     assert "--gains" in capsys.readouterr().err
     assert main(["run", "--controller", "pid", "--duration", "0.2", "--gains",
                  str(tmp_path / "missing.json")]) == 2
+
+
+def test_preset_scale_search_on_the_lab_itself():
+    with ThreadPoolExecutor(max_workers=1) as ex:
+        res = tuning.tune_preset_scale("pid", "lab", budget=2, executor=ex)
+    assert res["frequency_ratio_scale"] == pytest.approx(1.0)      # the lab against itself
+    assert math.isfinite(res["objective_rms_n"])
+    assert res["objective_rms_n"] <= res["start_objective_rms_n"]
+    g = tuning.scaled("pid", tuning.base_gains("pid"), 0.5)
+    assert g.kp_tension == 0.5 * tuning.base_gains("pid").kp_tension
+    assert g.ki_tension == 0.25 * tuning.base_gains("pid").ki_tension

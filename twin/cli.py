@@ -68,6 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--dry-run", action="store_true", help="print, do not store the gains")
     tu.add_argument("--output", metavar="FILE.json",
                     help="write the gains here (for run --gains) instead of the defaults")
+    tu.add_argument("--preset", choices=("lab", "deep-shaft"), default="lab",
+                    help="lab: tune the gains; other: tune the scale of the lab gains")
     try:
         from twin.campaign import add_parser as add_campaign_parser
     except ImportError:        # the campaign module is optional in this tree
@@ -241,10 +243,28 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     from twin import tuning
 
+    names = ("pid", "afsmc", "afodst") if args.controller == "all" else (args.controller,)
+    if args.preset != "lab":
+        budget = args.budget or tuning.PRESET_BUDGET
+        if budget < 1:
+            raise BadInput("--budget", f"must be >= 1 (got {budget})")
+        scales = {}
+        for name in names:
+            with tqdm(total=budget, desc=f"scale {name}", file=sys.stderr) as bar:
+                res = tuning.tune_preset_scale(name, args.preset, budget,
+                                               progress=lambda i, n, b=bar: b.update(1))
+            scales[name] = res
+            print(f"{name}: scale {res['scale']:.4g} (frequency rule "
+                  f"{res['frequency_ratio_scale']:.4g}), rms {res['objective_rms_n']:.4g} N "
+                  f"over a {res['duration_s']:.0f} s cycle")
+        if not args.dry_run:
+            tuning.save_preset_scale(args.preset, scales, f"hoist-twin tune --preset "
+                                     f"{args.preset} --controller {args.controller} "
+                                     f"--budget {budget}")
+        return 0
     budget = args.budget or tuning.DEFAULT_BUDGET
     if budget < 1:
         raise BadInput("--budget", f"must be >= 1 (got {budget})")
-    names = ("pid", "afsmc", "afodst") if args.controller == "all" else (args.controller,)
     results = {}
     for name in names:
         with tqdm(total=budget, desc=f"tune {name}", file=sys.stderr) as bar:

@@ -66,8 +66,8 @@ def make_controller(name: str, p: PlantParams, gains_file: str | None = None,
     else:
         gains = load_gains(name) if name != "none" else None
         if gains is not None and preset != "lab":
-            from twin.tuning import plant_scale, scaled
-            gains = scaled(name, gains, plant_scale(p))
+            from twin.tuning import preset_scale, scaled
+            gains = scaled(name, gains, preset_scale(name, preset, p))
     return CONTROLLERS[name](model, gains) if gains is not None else CONTROLLERS[name](model)
 
 

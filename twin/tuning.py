@@ -194,6 +194,85 @@ def plant_scale(p: PlantParams) -> float:
     return float(natural_frequencies_hz(p)[0] / natural_frequencies_hz(PRESETS["lab"])[0])
 
 
+PRESET_BUDGET = 8
+
+
+def hoist_cycle_s(p: PlantParams) -> float:
+    """Length of the preset's hoisting profile plus 2 s of settling, s."""
+    from twin.profile import hoist_distance
+    t = np.arange(0.0, 10_000.0, 0.1)
+    _, v, _ = hoist_distance(p, t)
+    moving = t[v > 0]
+    return float(moving[-1] + 2.0) if len(moving) else 12.0
+
+
+def _evaluate_scale(args: tuple[str, Any, float, str]) -> float:
+    name, gains, factor, preset = args
+    p = PRESETS[preset]
+    try:
+        r = simulate(p, build(name, p, scaled(name, gains, factor)), [], hoist_cycle_s(p),
+                     TUNING_SEED)
+    except (SimulationDiverged, ValueError, FloatingPointError):
+        return math.inf
+    m = r.metrics()
+    return m["rms_n"] if m["within_regulation"] and math.isfinite(m["rms_n"]) else math.inf
+
+
+def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
+                      executor: Executor | None = None,
+                      progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """The tension-loop scale factor that maps the stored lab gains onto ``preset``: the
+    frequency-ratio rule (:func:`plant_scale`) and a 1-D Sobol sample of ``budget`` factors
+    from 1/3 to 300 times it, each scored by the rms of dF over one no-fault hoisting cycle
+    (condition 1 only; a run leaving the band scores infinity). A full re-tune of every gain
+    on a 100 s deep-shaft cycle would cost ~45 min per controller."""
+    from controllers.tuned import load_gains
+
+    p = PRESETS[preset]
+    gains = load_gains(name) or base_gains(name)
+    s0 = plant_scale(p)
+    u = qmc.Sobol(d=1, scramble=True, seed=0).random(budget)[:, 0]
+    factors = [s0] + [float(s0 * 10 ** (math.log10(1 / 3) + x * math.log10(900))) for x in u]
+    own = executor is None
+    ex = executor or ProcessPoolExecutor(max_workers=2)
+    try:
+        scores = []
+        for i, sc in enumerate(ex.map(_evaluate_scale, [(name, gains, f, preset)
+                                                        for f in factors])):
+            scores.append(sc)
+            if progress and i > 0:
+                progress(i, budget)
+    finally:
+        if own:
+            ex.shutdown()
+    best = int(np.argmin(scores))
+    return {"scale": factors[best], "frequency_ratio_scale": s0,
+            "objective_rms_n": scores[best], "start_objective_rms_n": scores[0],
+            "budget": budget, "finite": int(np.isfinite(scores[1:]).sum()),
+            "duration_s": hoist_cycle_s(p)}
+
+
+def save_preset_scale(preset: str, results: dict[str, dict], command: str,
+                      path: Path = GAINS_FILE) -> None:
+    data = json.loads(path.read_text()) if path.exists() else {"controllers": {}}
+    table = data.setdefault("presets", {}).setdefault(preset, {})
+    def finite(x: Any) -> Any:           # JSON has no infinity: a failed objective is null
+        return None if isinstance(x, float) and not math.isfinite(x) else x
+
+    table.update({name: {**{k: finite(v) for k, v in res.items()}, "command": command}
+                  for name, res in results.items()})
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    from controllers.tuned import _stored_presets
+    _stored_presets.cache_clear()
+
+
+def preset_scale(name: str, preset: str, p: PlantParams) -> float:
+    """The stored scale factor for ``name`` on ``preset``, else the frequency-ratio rule."""
+    from controllers.tuned import _stored_presets
+    entry = _stored_presets().get(preset, {}).get(name)
+    return float(entry["scale"]) if entry else plant_scale(p)
+
+
 def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> None:
     """Store tuned gains (merged with those of other controllers already in ``path``), each
     with the command that produced it. ``run --gains FILE`` reads the same format."""
@@ -201,8 +280,10 @@ def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> Non
     data = {"method": __doc__.split("\n\n")[1].replace("\n", " "),
             "tuning_seed": TUNING_SEED, "controllers": results}
     if path.exists():
-        old = json.loads(path.read_text()).get("controllers", {})
-        data["controllers"] = {**old, **results}
+        previous = json.loads(path.read_text())
+        data["controllers"] = {**previous.get("controllers", {}), **results}
+        if "presets" in previous:
+            data["presets"] = previous["presets"]
     path.write_text(json.dumps(data, indent=2) + "\n")
     from controllers.tuned import _stored
     _stored.cache_clear()
