@@ -70,8 +70,8 @@ class DynamicSurface:
         self.b1 = model.torque_constant_n_m_a / model.motor_inertia_kg_m2
         self.b2 = model.motor_damping_n_m_s_rad / model.motor_inertia_kg_m2
         self.b3 = model.transmission_m_rad / model.motor_inertia_kg_m2
-        self.rbf1 = GaussianRBF((g.e1_scale_n,), per_dim=5)
-        self.rbf2 = GaussianRBF((g.e2_scale_rad_s,), per_dim=5)
+        self.rbf1 = GaussianRBF(g.e1_scale_n, 5)
+        self.rbf2 = GaussianRBF(g.e2_scale_rad_s, 5)
         ts = model.sample_period_s
         self.filter_a = 1.0 - math.exp(-ts / g.filter_time_s)
         self.reset()
@@ -90,7 +90,7 @@ class DynamicSurface:
         """Step 1: the rotor speed references z3d(1), z3d(2) (rad/s) for allocation mu."""
         g, ts = self.g, self.m.sample_period_s
         e1 = d_f - g.f_ref_n
-        r1 = self.rbf1.scalar(e1)
+        r1 = self.rbf1(e1)
         adapt = sum(map(operator.mul, self.psi1, r1))
         v = carriage_velocity.tolist()
         x = (v[0] - v[1]) + 2 * self.alpha1 * (-g.sigma1 * e1 - adapt
@@ -119,7 +119,7 @@ class DynamicSurface:
             e2c = min(max(e2, -lim_e), lim_e)
             gam = 1.0 / (w * w - e2c * e2c)
             gp1 = gam + 1.0
-            r2 = self.rbf2.scalar(e2)
+            r2 = self.rbf2(e2)
             psi = self.psi2[i]
             adapt = sum(map(operator.mul, psi, r2))
             v = (self.b2 * z3 + self.b3 * forces[i] - g.eta2 * _sgn(gp1 * e2, g.boundary)

@@ -74,7 +74,7 @@ class FaultObserver:
             from controllers.lmi import solve_observer_lmi
             w = solve_observer_lmi(self.a, self.alpha, g.sigma)
         self.w = w
-        self.rbf = GaussianRBF((g.speed_scale_rad_s,), per_dim=5)
+        self.rbf = GaussianRBF(g.speed_scale_rad_s, 5)
         self.n_units = self.rbf.size + 1                       # + the constant unit
         self.delta = np.array(g.delta)
         self.theta = np.array(g.theta)
@@ -123,7 +123,7 @@ class FaultObserver:
             e1, e2 = zh1 - z1, zh2 - z2
             chi1 = math.copysign(abs(e1) ** pw + t1, e1) if e1 else 0.0
             chi2 = math.copysign(abs(e2) ** pw + t2, e2) if e2 else 0.0
-            r = [1.0, *self.rbf.scalar(z2)]
+            r = [1.0, *self.rbf(z2)]
             pa, pb = self.psi[i]
             comp1 = sum(map(mul, pa, r))
             comp2 = sum(map(mul, pb, r))

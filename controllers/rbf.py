@@ -1,39 +1,24 @@
-"""Gaussian radial-basis layers (the paper's Fig. 5), evaluated for both EMAs at once."""
+"""Gaussian radial-basis layer (the paper's Fig. 5), for one scalar input."""
 
 from __future__ import annotations
 
-import itertools
 import math
-
-import numpy as np
 
 
 class GaussianRBF:
-    """Hidden layer R(x) = exp(-|(x - c_j)/s|^2 / 2) over a grid of centres.
+    """Hidden layer R_j(x) = exp(-((x/s - c_j)/w)^2 / 2): ``n`` centres c_j evenly spread over
+    [-1, 1] of the input normalized by ``scale`` (input units), width w = their spacing.
 
-    ``scale`` normalizes each input (units of the input); centres lie on ``per_dim`` points in
-    [-1, 1] per normalized dimension, with widths equal to the grid spacing."""
+    Plain floats: the controllers evaluate it for one input at a time at 1 kHz, where numpy's
+    per-call overhead would dominate."""
 
-    def __init__(self, scale: tuple[float, ...], per_dim: int = 3):
-        self.scale = np.asarray(scale, dtype=float)
-        grid = np.linspace(-1.0, 1.0, per_dim)
-        self.centres = np.array(list(itertools.product(grid, repeat=len(scale))))
-        self.width = (grid[1] - grid[0]) if per_dim > 1 else 1.0
-        self.size = len(self.centres)
-
-        self._inv = 1.0 / self.scale
-        self._c = [self.centres[:, k] for k in range(len(scale))]
+    def __init__(self, scale: float, n: int = 5):
+        self.scale = float(scale)
+        self.size = n
+        self.centres = [-1.0 + 2.0 * j / (n - 1) for j in range(n)] if n > 1 else [0.0]
+        self.width = 2.0 / (n - 1) if n > 1 else 1.0
         self._k = -0.5 / self.width**2
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """x: (batch, dims) in input units -> (batch, size)."""
-        d2 = 0.0
-        for k, c in enumerate(self._c):
-            u = x[:, k:k + 1] * self._inv[k] - c
-            d2 = d2 + u * u
-        return np.exp(self._k * d2)
-
-    def scalar(self, x: float) -> list[float]:
-        """One 1-D input (a plain float) -> unit outputs, without numpy overhead."""
-        xn, k = x * self._inv[0], self._k
-        return [math.exp(k * (xn - c) ** 2) for c in self._c[0].tolist()]
+    def __call__(self, x: float) -> list[float]:
+        xn, k = x / self.scale, self._k
+        return [math.exp(k * (xn - c) ** 2) for c in self.centres]

@@ -9,9 +9,6 @@ from typing import Any, NoReturn
 
 from twin.errors import BadInput, SimulationDiverged
 
-# Commands that later issues fill in; they are listed so users see where they will live.
-PLANNED: dict[str, str] = {}
-
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:   # one line, exit 2 (CONTRACT)
@@ -300,10 +297,6 @@ COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.command in PLANNED:
-            print(f"hoist-twin {args.command}: not implemented yet ({PLANNED[args.command]})",
-                  file=sys.stderr)
-            return 1
         if args.command == "campaign":
             from twin.campaign import cmd_campaign
             return cmd_campaign(args)
