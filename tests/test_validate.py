@@ -40,8 +40,6 @@ def test_closed_loop_case_names_its_controller(lab_validation):
     if name != "afodst":
         assert "not available" in d["name"]
     assert d["ode_rms_n"] > 0 and d["mujoco_rms_n"] == pytest.approx(d["ode_rms_n"], rel=0.05)
-    # the finer MuJoCo step is what closes the gap (stick-slip is first order in dt)
-    assert d["default_step_relative_error"] > d["nrmse"]
 
 
 def test_static_case_reports_both_tensions(lab_validation):

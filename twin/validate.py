@@ -11,13 +11,14 @@ a. static equilibrium tensions;
 b. open-loop EMA current step on the left EMA, drum at rest, rotors free (a tiny controller
    holds the measured holding currents and adds the step after 0.1 s): the tension difference;
 c. drum hoisting ramp with the brakes on (``none``): both rope tensions;
-d. closed loop, ``afodst`` on condition 2 (``pid`` if afodst is not available, named so),
-   with the preset's drivetrain friction (the tuned gains need it), MJCF at a quarter of its
-   default step: the rms of the tension difference (the default-step gap is reported too);
+d. closed loop, ``afodst`` (hand-design gains) on condition 2 without drivetrain friction
+   (SPEC's dynamics): the tension difference;
 e. the lowest natural frequencies, drum held and brakes on: ``twin.modes`` (MJCF linearized
    with mjd_transitionFD) against the eigenvalues of the ODE's linearization.
-Cases b and c run without drivetrain friction: SPEC's EMA (eqs 7-9) has none, and in c the
-braked rotors carry it no load.
+Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
+braked rotors carry it no load anyway). With friction the closed loop is stick-slip dominated
+and the two friction models (MuJoCo's constraint, the ODE's smoothed Coulomb law) differ by
+~30 % in mean rms over seeds: not validated here.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from twin import modes, ode
 from twin.errors import SimulationDiverged
 from twin.faults import condition_faults
 from twin.params import PlantParams, preset
-from twin.plant import MujocoPlant, choose_timestep
+from twin.plant import MujocoPlant
 from twin.rollout import Rollout, make_controller, simulate
 
 STEP_AT_S = 0.1
@@ -164,37 +165,43 @@ def _make(name: str, p: PlantParams, preset_name: str) -> Any:
 
 
 def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]:
-    """Closed loop on condition 2 with the preset's drivetrain friction, compared by rms.
+    """Closed loop on condition 2 in SPEC's dynamics (no drivetrain friction), AFODST with its
+    hand-design gains, compared trace by trace.
 
-    The tuned gains are tuned with that friction present; without it they are not stable
-    (measured: rms ~72 N on both plants), so this case keeps it. Stick-slip needs a finer
-    MuJoCo step than the elastic modes: at the default step the rms differs by ~10 % and the
-    difference shrinks with dt (1 % at a quarter step), so the MJCF runs at a quarter of its
-    default step here; the default-step figure is reported alongside. Traces are compared by
-    rms, not sample by sample: stick-slip events move in time between the two friction laws
-    (MuJoCo's constraint and the ODE's smoothed Coulomb law)."""
+    Why not the tuned gains with the preset's friction: the tuned gains need the friction to
+    be stable (without it, rms ~72 N on both plants), and with it the closed loop is
+    stick-slip dominated and sensitive: one 12 s run's rms moves by ~15 % under a last-bit
+    change, and over seeds 0-3 the two plants' mean rms differ by ~30 % (ODE 0.436 N, MJCF
+    0.30-0.33 N): MuJoCo's friction constraint and the ODE's smoothed Coulomb law are two
+    different friction models, which this case does not validate (see the issue notes)."""
+    from controllers import AfodstControl
+    from twin.rollout import design_model
+
     name = closed_loop_controller()
-    label = name if name == "afodst" else "pid (afodst not available)"
+    label = f"{name} (hand-design gains)" if name == "afodst" else "pid (afodst not available)"
     faults = condition_faults(2, RUN_S)
-    fine = p.replace(timestep_s=choose_timestep(p) / 4)
+    q = _without_drivetrain_friction(p)
+
+    def make() -> Any:
+        if name != "afodst":
+            return _make(name, q, preset_name)
+        from controllers import AfodstGains
+        from twin.tuning import plant_scale, scaled
+        gains = AfodstGains()
+        if preset_name != "lab":             # the lab hand design, tension loop scaled
+            gains = scaled("afodst", gains, plant_scale(q))
+        return AfodstControl(design_model(q), gains)
     try:
-        od = ode.simulate_ode(p, _make(name, p, preset_name), faults, RUN_S, 0)
-        mj = simulate(fine, _make(name, fine, preset_name), faults, RUN_S, 0)
-        mj_default = simulate(p, _make(name, p, preset_name), faults, RUN_S, 0)
+        mj, od = _both(q, make, faults, RUN_S)
     except SimulationDiverged as e:
         return _case(f"d. closed loop, {label}, condition 2", "diverged", math.inf, 0.05,
                      str(e))
-    rms_od = od.metrics()["rms_n"]
-    rms_mj, rms_default = mj.metrics()["rms_n"], mj_default.metrics()["rms_n"]
-    f = p.drivetrain_friction_n_m
-    return _case(f"d. closed loop, {label}, condition 2, friction {f:g} N m",
-                 "rms of the tension difference over 12 s, relative error (MJCF at dt/4)",
-                 abs(rms_mj / rms_od - 1), 0.05,
-                 "5 %: the same dynamics; what remains is MuJoCo's step error on stick-slip "
-                 "(first order in dt) and the two friction laws",
-                 controller=name, mujoco_rms_n=rms_mj, ode_rms_n=rms_od,
-                 mujoco_default_step_rms_n=rms_default,
-                 default_step_relative_error=abs(rms_default / rms_od - 1))
+    return _case(f"d. closed loop, {label}, condition 2", "tension difference over 12 s, "
+                 "NRMSE over the ODE trace's range", nrmse(_diff(mj), _diff(od)), 0.05,
+                 "5 %: MuJoCo's step error, first order in dt (halves with each halving of "
+                 "dt), fed back through the controller",
+                 controller=name, mujoco_rms_n=mj.metrics()["rms_n"],
+                 ode_rms_n=od.metrics()["rms_n"])
 
 
 def case_modes(p: PlantParams) -> dict[str, Any]:
