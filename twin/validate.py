@@ -24,7 +24,6 @@ and the two friction models (MuJoCo's constraint, the ODE's smoothed Coulomb law
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 import time
 from collections.abc import Callable
@@ -157,11 +156,8 @@ def closed_loop_controller() -> str:
 
 
 def _make(name: str, p: PlantParams, preset_name: str) -> Any:
-    """``make_controller`` for the preset (its gains scaled off the lab rig where the rollout
-    module supports that)."""
-    if "preset" in inspect.signature(make_controller).parameters:
-        return make_controller(name, p, preset=preset_name)
-    return make_controller(name, p)
+    """``make_controller`` for the preset (stored gains, scaled off the lab rig elsewhere)."""
+    return make_controller(name, p, preset=preset_name)
 
 
 def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]:
