@@ -241,10 +241,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from twin import tuning
 
     names = ("pid", "afsmc", "afodst") if args.controller == "all" else (args.controller,)
+    default = tuning.DEFAULT_BUDGET if args.preset == "lab" else tuning.PRESET_BUDGET
+    budget = default if args.budget is None else args.budget
+    if budget < 1:
+        raise BadInput("--budget", f"must be >= 1 (got {budget})")
     if args.preset != "lab":
-        budget = args.budget or tuning.PRESET_BUDGET
-        if budget < 1:
-            raise BadInput("--budget", f"must be >= 1 (got {budget})")
         scales = {}
         for name in names:
             with tqdm(total=budget, desc=f"scale {name}", file=sys.stderr) as bar:
@@ -259,9 +260,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
                                      f"{args.preset} --controller {args.controller} "
                                      f"--budget {budget}")
         return 0
-    budget = args.budget or tuning.DEFAULT_BUDGET
-    if budget < 1:
-        raise BadInput("--budget", f"must be >= 1 (got {budget})")
     results = {}
     for name in names:
         with tqdm(total=budget, desc=f"tune {name}", file=sys.stderr) as bar:

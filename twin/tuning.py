@@ -119,6 +119,24 @@ def _evaluate(args: tuple[str, Any, dict, str]) -> float:
     return objective(name, _with_point(base, point), PRESETS[preset])
 
 
+def _score_all(fn: Callable[[Any], float], jobs: list, executor: Executor | None,
+               progress: Callable[[int, int], None] | None) -> list[float]:
+    """Score ``jobs`` with ``fn`` on ``executor`` (a 2-process pool if None), in order. The
+    first job is the starting point; ``progress`` counts the others."""
+    own = executor is None
+    ex = executor or ProcessPoolExecutor(max_workers=2)
+    try:
+        scores = []
+        for i, score in enumerate(ex.map(fn, jobs)):
+            scores.append(score)
+            if progress and i > 0:
+                progress(i, len(jobs) - 1)
+        return scores
+    finally:
+        if own:
+            ex.shutdown()
+
+
 def candidates(name: str, budget: int, seed: int = 0) -> list[dict[str, float]]:
     space = SPACES[name]
     sobol = qmc.Sobol(d=len(space), scramble=True, seed=seed)
@@ -143,19 +161,9 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
         ref = healthy_indicator_level(base, PRESETS[preset])
         base = dataclasses.replace(base, indicator_ref=ref)
         result["indicator_ref"] = ref
-    own = executor is None
-    ex = executor or ProcessPoolExecutor(max_workers=2)
     points = [{}] + points          # the starting point (hand design) is scored too
-    try:
-        scores = []
-        jobs = [(name, base, pt, preset) for pt in points]
-        for i, s in enumerate(ex.map(_evaluate, jobs)):
-            scores.append(s)
-            if progress and i > 0:
-                progress(i, budget)
-    finally:
-        if own:
-            ex.shutdown()
+    scores = _score_all(_evaluate, [(name, base, pt, preset) for pt in points], executor,
+                        progress)
     best = int(np.argmin(scores))
     gains = _with_point(base, points[best])
     result.update({"objective_rms_n": scores[best], "start_objective_rms_n": scores[0],
@@ -233,18 +241,8 @@ def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
     s0 = plant_scale(p)
     u = qmc.Sobol(d=1, scramble=True, seed=0).random(budget)[:, 0]
     factors = [s0] + [float(s0 * 10 ** (math.log10(1 / 3) + x * math.log10(900))) for x in u]
-    own = executor is None
-    ex = executor or ProcessPoolExecutor(max_workers=2)
-    try:
-        scores = []
-        for i, sc in enumerate(ex.map(_evaluate_scale, [(name, gains, f, preset)
-                                                        for f in factors])):
-            scores.append(sc)
-            if progress and i > 0:
-                progress(i, budget)
-    finally:
-        if own:
-            ex.shutdown()
+    scores = _score_all(_evaluate_scale, [(name, gains, f, preset) for f in factors],
+                        executor, progress)
     best = int(np.argmin(scores))
     return {"scale": factors[best], "frequency_ratio_scale": s0,
             "objective_rms_n": scores[best], "start_objective_rms_n": scores[0],
