@@ -1,5 +1,6 @@
 """The fair tuning procedure and the gains files it writes."""
 
+import dataclasses
 import json
 import math
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
@@ -78,3 +79,14 @@ def test_preset_scale_search_on_the_lab_itself():
     g = tuning.scaled("pid", tuning.base_gains("pid"), 0.5)
     assert g.kp_tension == 0.5 * tuning.base_gains("pid").kp_tension
     assert g.ki_tension == 0.25 * tuning.base_gains("pid").ki_tension
+
+
+def test_differential_evolution_spends_the_budget_and_never_returns_worse(tmp_path):
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        res = tuning.tune("afodst", budget=16, executor=ex, method="de")
+    assert res["method"] == "de" and res["finite"] == 16          # 8 x (1 + 1 generation)
+    assert res["objective_rms_n"] <= res["start_objective_rms_n"]
+    g = tuning._with_point(tuning.base_gains("afodst"), res["tuned"])
+    assert tuning.objective("afodst", dataclasses.replace(
+        g, indicator_ref=res["indicator_ref"]), tuning.PRESETS["lab"]) == pytest.approx(
+        res["objective_rms_n"], rel=1e-12)

@@ -67,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="write the gains here (for run --gains) instead of the defaults")
     tu.add_argument("--preset", choices=("lab", "deep-shaft"), default="lab",
                     help="lab: tune the gains; other: tune the scale of the lab gains")
+    tu.add_argument("--method", choices=("sobol", "de"), default="sobol",
+                    help="sobol search (the stored defaults) or differential evolution")
     try:
         from twin.campaign import add_parser as add_campaign_parser
     except ImportError:        # the campaign module is optional in this tree
@@ -248,9 +250,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if args.preset != "lab":
         scales = {}
         for name in names:
-            with tqdm(total=budget, desc=f"scale {name}", file=sys.stderr) as bar:
+            with tqdm(total=budget + 1, desc=f"scale {name}", file=sys.stderr) as bar:
                 res = tuning.tune_preset_scale(name, args.preset, budget,
-                                               progress=lambda i, n, b=bar: b.update(1))
+                                               progress=lambda i, n, b=bar: b.update(i - b.n))
             scales[name] = res
             print(f"{name}: scale {res['scale']:.4g} (frequency rule "
                   f"{res['frequency_ratio_scale']:.4g}), rms {res['objective_rms_n']:.4g} N "
@@ -263,13 +265,15 @@ def cmd_tune(args: argparse.Namespace) -> int:
     results = {}
     for name in names:
         with tqdm(total=budget, desc=f"tune {name}", file=sys.stderr) as bar:
-            res = tuning.tune(name, budget, progress=lambda i, n, b=bar: b.update(1))
+            res = tuning.tune(name, budget, method=args.method,
+                              progress=lambda i, n, b=bar: b.update(i - b.n))
         results[name] = res
         print(f"{name}: rms {res['objective_rms_n']:.4f} N with {res['tuned']} "
               f"({res['finite']}/{budget} runs stayed in the band)")
     if not args.dry_run:
         from pathlib import Path
-        command = f"hoist-twin tune --controller {args.controller} --budget {budget}"
+        command = (f"hoist-twin tune --controller {args.controller} --budget {budget}"
+                   + (f" --method {args.method}" if args.method != "sobol" else ""))
         if args.output:
             tuning.save(results, command + f" --output {args.output}", Path(args.output))
         else:

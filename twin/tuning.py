@@ -121,16 +121,15 @@ def _evaluate(args: tuple[str, Any, dict, str]) -> float:
 
 def _score_all(fn: Callable[[Any], float], jobs: list, executor: Executor | None,
                progress: Callable[[int, int], None] | None) -> list[float]:
-    """Score ``jobs`` with ``fn`` on ``executor`` (a 2-process pool if None), in order. The
-    first job is the starting point; ``progress`` counts the others."""
+    """Score ``jobs`` with ``fn`` on ``executor`` (a 2-process pool if None), in order."""
     own = executor is None
     ex = executor or ProcessPoolExecutor(max_workers=2)
     try:
         scores = []
         for i, score in enumerate(ex.map(fn, jobs)):
             scores.append(score)
-            if progress and i > 0:
-                progress(i, len(jobs) - 1)
+            if progress:
+                progress(i + 1, len(jobs))
         return scores
     finally:
         if own:
@@ -150,10 +149,57 @@ def candidates(name: str, budget: int, seed: int = 0) -> list[dict[str, float]]:
     return out
 
 
+class _LogObjective:
+    """Picklable objective over log-gains for scipy's differential evolution."""
+
+    def __init__(self, name: str, base: Any, preset: str):
+        self.name, self.base, self.preset = name, base, preset
+
+    def __call__(self, x: np.ndarray) -> float:
+        point = {path: float(math.exp(v)) for path, v in zip(SPACES[self.name], x, strict=True)}
+        score = _evaluate((self.name, self.base, point, self.preset))
+        return score if math.isfinite(score) else 1e6     # DE needs finite values
+
+
+def tune_de(name: str, base: Any, budget: int, preset: str, executor: Executor | None,
+            progress: Callable[[int, int], None] | None) -> tuple[dict[str, float], float, int]:
+    """scipy.optimize.differential_evolution over the same log box, with the executor's map
+    as ``workers``; population 2 x dims, as many generations as the budget allows (the
+    initial population counts), no polishing: ``budget`` evaluations at most."""
+    from scipy.optimize import differential_evolution
+
+    space = SPACES[name]
+    bounds = [(math.log(lo), math.log(hi)) for lo, hi in space.values()]
+    pop = 2 * len(space)
+    generations = max(0, budget // pop - 1)
+    own = executor is None
+    ex = executor or ProcessPoolExecutor(max_workers=2)
+    done = [0]
+
+    def mapper(fn, xs):
+        out = list(ex.map(fn, xs))
+        done[0] += len(out)
+        if progress:
+            progress(min(done[0], budget), budget)
+        return out
+    try:
+        res = differential_evolution(_LogObjective(name, base, preset), bounds, popsize=2,
+                                     maxiter=generations, seed=0, polish=False, init="sobol",
+                                     updating="deferred", workers=mapper, tol=0.0)
+    finally:
+        if own:
+            ex.shutdown()
+    point = {path: float(math.exp(v)) for path, v in zip(space, res.x, strict=True)}
+    score = float(res.fun) if res.fun < 1e6 else math.inf
+    return point, score, int(res.nfev)
+
+
 def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
          executor: Executor | None = None,
-         progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Tune one controller; returns {'gains', 'objective_rms_n', 'budget', ...}."""
+         progress: Callable[[int, int], None] | None = None,
+         method: str = "sobol") -> dict[str, Any]:
+    """Tune one controller; returns {'gains', 'objective_rms_n', 'budget', ...}.
+    ``method``: "sobol" (the stored defaults' method) or "de" (differential evolution)."""
     points = candidates(name, budget)
     base = base_gains(name)
     result: dict[str, Any] = {}
@@ -161,14 +207,23 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
         ref = healthy_indicator_level(base, PRESETS[preset])
         base = dataclasses.replace(base, indicator_ref=ref)
         result["indicator_ref"] = ref
-    points = [{}] + points          # the starting point (hand design) is scored too
-    scores = _score_all(_evaluate, [(name, base, pt, preset) for pt in points], executor,
-                        progress)
-    best = int(np.argmin(scores))
-    gains = _with_point(base, points[best])
-    result.update({"objective_rms_n": scores[best], "start_objective_rms_n": scores[0],
-                   "budget": budget, "finite": int(np.isfinite(scores[1:]).sum()),
-                   "tuned": points[best], "gains": dataclasses.asdict(gains)})
+    start = _evaluate((name, base, {}, preset))
+    if method == "de":
+        point, score, nfev = tune_de(name, base, budget, preset, executor, progress)
+        finite = nfev
+        if not score < start:
+            point, score = {}, start
+    else:
+        scores = _score_all(_evaluate, [(name, base, pt, preset) for pt in points], executor,
+                            progress)
+        best = int(np.argmin(scores))
+        point, score, finite = points[best], scores[best], int(np.isfinite(scores).sum())
+        if not score < start:
+            point, score = {}, start
+    gains = _with_point(base, point)
+    result.update({"method": method, "objective_rms_n": score, "start_objective_rms_n": start,
+                   "budget": budget, "finite": finite, "tuned": point,
+                   "gains": dataclasses.asdict(gains)})
     return result
 
 
