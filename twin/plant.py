@@ -282,9 +282,19 @@ class MujocoPlant:
         """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow."""
         self.set_vertical_row(self.vertical_length_table(np.asarray(l_v)[None, :])[0])
 
+    @staticmethod
+    def winding_table(delta: np.ndarray) -> np.ndarray:
+        """Per-sample spring lengths (n, 2, 2) of the drum-end catenary segments for extra
+        rope ``delta`` (n, 2), m, wound onto each groove (crossovers, irregularity)."""
+        return -np.repeat(delta[:, :, None], 2, axis=2)
+
+    def set_winding_row(self, row: np.ndarray) -> None:
+        """Apply one row of :meth:`winding_table`."""
+        self.model.tendon_lengthspring[self.cat_drum_segment] = row
+
     def set_winding_offsets(self, delta: np.ndarray) -> None:
-        """Extra rope length wound onto each drum groove (2,), m (crossovers, irregularity)."""
-        self.model.tendon_lengthspring[self.cat_drum_segment, :] = -delta[:, None]
+        """Extra rope length wound onto each drum groove (2,), m."""
+        self.set_winding_row(self.winding_table(np.asarray(delta)[None, :])[0])
 
     def drum_control(self, theta: np.ndarray, omega: np.ndarray) -> np.ndarray:
         """Drum servo control for angle and speed references: theta + (kv/kp) omega."""

@@ -158,7 +158,7 @@ class SampledLoop:
         self.quantum = 2 * math.pi / p.encoder_counts_per_rev if p.encoder_counts_per_rev else 0
         self.drum_ctrl = plant.drum_control(drum.theta_ref, drum.omega_ref)
         self.vertical = plant.vertical_length_table(drum.vertical_length)
-        self.winding = -np.repeat(drum.winding_offset[:, :, None], 2, axis=2)
+        self.winding = plant.winding_table(drum.winding_offset)
         moving = np.ones(n, dtype=bool)
         moving[1:] = np.any(np.diff(drum.vertical_length, axis=0) != 0, axis=1) | \
             np.any(np.diff(drum.winding_offset, axis=0) != 0, axis=1)
@@ -172,15 +172,13 @@ class SampledLoop:
         self.transmission_on = faults.any_transmission
         self.brakes = controller.brakes_on
         self.limit = BLOWUP_FACTOR * max(float(np.abs(rec.static_tension_n).max()), 1.0)
-        m = plant.model
-        self.servo, self.winding_ids = plant.drum_servo, plant.cat_drum_segment
+        self.servo = plant.drum_servo
         self.raw = np.zeros((n, 7, 2))           # Measurements rows, as the controller saw them
         self.u = rec.current_cmd_a
         q = [plant.skip_qpos, plant.roll_qpos, plant.drum_qpos]
         self.q_ids = np.array(q)
         self.q = np.zeros((n, 3))
         self.telemetry = list(rec.telemetry.items())
-        self.lengthspring = m.tendon_lengthspring
         self.ctrl, self.qpos = plant.data.ctrl, plant.data.qpos     # views, looked up once
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -199,7 +197,7 @@ class SampledLoop:
         self.ctrl[self.servo] = self.drum_ctrl[k]
         if self.moving[k]:
             plant.set_vertical_row(self.vertical[k])
-            self.lengthspring[self.winding_ids] = self.winding[k]
+            plant.set_winding_row(self.winding[k])
         if self.fault_changed[k]:
             plant.set_efficiency(faults.efficiency[k])
             plant.set_brakes(faults.stuck[k] | self.brakes)
