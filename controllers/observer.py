@@ -61,7 +61,7 @@ class ObserverGains:
 
 
 class FaultObserver:
-    """Both EMAs' observers, vectorized over the two actuators."""
+    """Both EMAs' observers (index 0 = left, 1 = right)."""
 
     def __init__(self, model: DesignModel, gains: ObserverGains | None = None,
                  w: np.ndarray | None = None):
@@ -76,10 +76,7 @@ class FaultObserver:
         self.w = w
         self.rbf = GaussianRBF(g.speed_scale_rad_s, 5)
         self.n_units = self.rbf.size + 1                       # + the constant unit
-        self.delta = np.array(g.delta)
-        self.theta = np.array(g.theta)
         self.power = g.p_s / g.p_x
-        self.gamma = np.array(g.gamma)
         self.kt_j = model.torque_constant_n_m_a / model.motor_inertia_kg_m2
         self.load_j = model.transmission_m_rad / model.motor_inertia_kg_m2
         self.b_j = model.motor_damping_n_m_s_rad / model.motor_inertia_kg_m2
@@ -100,7 +97,6 @@ class FaultObserver:
         self.e = [[0.0, 0.0], [0.0, 0.0]]
         self.fault = [[0.0, 0.0], [0.0, 0.0]]
         self.indicator = [0.0, 0.0]
-
 
     def update(self, angle: np.ndarray, speed: np.ndarray, current: np.ndarray,
                ema_force: np.ndarray) -> None:
