@@ -84,7 +84,7 @@ def test_preset_scale_search_on_the_lab_itself():
 def test_differential_evolution_spends_the_budget_and_never_returns_worse(tmp_path):
     with ProcessPoolExecutor(max_workers=2) as ex:
         res = tuning.tune("afodst", budget=16, executor=ex, method="de")
-    assert res["method"] == "de" and res["finite"] == 16          # 8 x (1 + 1 generation)
+    assert res["method"] == "de" and res["evaluations"] == 16     # 8 x (1 + 1 generation)
     assert res["objective_rms_n"] <= res["start_objective_rms_n"]
     g = tuning._with_point(tuning.base_gains("afodst"), res["tuned"])
     assert tuning.objective("afodst", dataclasses.replace(

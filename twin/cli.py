@@ -268,8 +268,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
             res = tuning.tune(name, budget, method=args.method,
                               progress=lambda i, n, b=bar: b.update(i - b.n))
         results[name] = res
+        kept = (f", {res['finite']}/{res['evaluations']} runs stayed in the band"
+                if res["finite"] is not None else "")
         print(f"{name}: rms {res['objective_rms_n']:.4f} N with {res['tuned']} "
-              f"({res['finite']}/{budget} runs stayed in the band)")
+              f"({res['evaluations']} evaluations{kept})")
     if not args.dry_run:
         from pathlib import Path
         command = (f"hoist-twin tune --controller {args.controller} --budget {budget}"

@@ -200,7 +200,6 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
          method: str = "sobol") -> dict[str, Any]:
     """Tune one controller; returns {'gains', 'objective_rms_n', 'budget', ...}.
     ``method``: "sobol" (the stored defaults' method) or "de" (differential evolution)."""
-    points = candidates(name, budget)
     base = base_gains(name)
     result: dict[str, Any] = {}
     if name == "afodst":
@@ -209,21 +208,21 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
         result["indicator_ref"] = ref
     start = _evaluate((name, base, {}, preset))
     if method == "de":
-        point, score, nfev = tune_de(name, base, budget, preset, executor, progress)
-        finite = nfev
-        if not score < start:
-            point, score = {}, start
+        point, score, evaluations = tune_de(name, base, budget, preset, executor, progress)
+        finite = None                       # DE sees out-of-band runs only as a penalty
     else:
+        points = candidates(name, budget)
         scores = _score_all(_evaluate, [(name, base, pt, preset) for pt in points], executor,
                             progress)
         best = int(np.argmin(scores))
-        point, score, finite = points[best], scores[best], int(np.isfinite(scores).sum())
-        if not score < start:
-            point, score = {}, start
+        point, score = points[best], scores[best]
+        evaluations, finite = len(points), int(np.isfinite(scores).sum())
+    if not score < start:                   # never return worse than the starting point
+        point, score = {}, start
     gains = _with_point(base, point)
     result.update({"method": method, "objective_rms_n": score, "start_objective_rms_n": start,
-                   "budget": budget, "finite": finite, "tuned": point,
-                   "gains": dataclasses.asdict(gains)})
+                   "budget": budget, "evaluations": evaluations, "finite": finite,
+                   "tuned": point, "gains": dataclasses.asdict(gains)})
     return result
 
 
