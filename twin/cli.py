@@ -69,12 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="lab: tune the gains; other: tune the scale of the lab gains")
     tu.add_argument("--method", choices=("sobol", "de"), default="sobol",
                     help="sobol search (the stored defaults) or differential evolution")
-    try:
-        from twin.campaign import add_parser as add_campaign_parser
-    except ImportError:        # the campaign module is optional in this tree
-        add_campaign_parser = None
-    if add_campaign_parser is not None:
-        add_campaign_parser(sub)
+    from twin.campaign import add_parser as add_campaign_parser
+    add_campaign_parser(sub)
     be = sub.add_parser("bench", help="closed-loop speed against bare mj_step")
     be.add_argument("--json", metavar="OUT.json")
     return ap
@@ -293,17 +289,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_campaign(args: argparse.Namespace) -> int:
+    from twin.campaign import cmd_campaign as run
+    return run(args)
+
+
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
             "modes": cmd_modes, "bench": cmd_bench, "validate": cmd_validate,
-            "tune": cmd_tune, "table2": cmd_table2}
+            "tune": cmd_tune, "table2": cmd_table2, "campaign": cmd_campaign}
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.command == "campaign":
-            from twin.campaign import cmd_campaign
-            return cmd_campaign(args)
         return COMMANDS[args.command](args)
     except BadInput as e:
         print(f"hoist-twin {args.command}: {e}", file=sys.stderr)
