@@ -59,9 +59,10 @@ class AfodstControl:
         obs = self.observer
         obs.update(y.motor_angle_rad, y.motor_speed_rad_s, y.current_a, y.ema_force_n)
         self.mu = allocation(obs.indicator, self.g.indicator_ref)
-        d_f = float(y.tension_n[0] - y.tension_n[1])
+        t1, t2 = y.tension_n.tolist()
+        d_f = t1 - t2
         self.dsc.virtual_speeds(d_f, y.carriage_velocity_m_s, self.mu)
-        f_hat = obs.fault_estimate
+        f_hat = [obs.fault[0][1], obs.fault[1][1]]             # = obs.fault_estimate
         # The paper adds -f_hat to each EMA's current. For an efficiency loss z_mulf that is a
         # geometric series u/(1 - z_mulf): fine for partial loss, but for a dead EMA it drives
         # the current to the limit and kicks when torque returns. The compensation is weighted
@@ -71,10 +72,10 @@ class AfodstControl:
         u = self.dsc.currents(y.motor_speed_rad_s, y.ema_force_n,
                               [-w1 * f_hat[0], -w2 * f_hat[1]])
         tel = self.telemetry
-        tel["fault_indicator"] = obs.indicator
+        tel["fault_indicator"] = tuple(obs.indicator)      # snapshots: updated in place
         tel["allocation_mu"] = self.mu
         tel["fault_estimate"] = f_hat
         tel["speed_estimate"] = obs.speed_estimate
-        tel["speed_reference"] = self.dsc.zbar
-        tel["speed_tracking_error"] = self.dsc.e2
+        tel["speed_reference"] = tuple(self.dsc.zbar)
+        tel["speed_tracking_error"] = tuple(self.dsc.e2)
         return u

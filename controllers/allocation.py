@@ -39,16 +39,24 @@ def memberships(x: float) -> list[float]:
     return [math.exp(-0.5 * ((x - c) / SET_WIDTH) ** 2) for c in _CENTRES]
 
 
+_AT_ZERO = memberships(0.0)     # the healthier EMA's input is 0 by construction
+
+
 def allocation(indicators: np.ndarray, indicator_ref: float) -> float:
     """mu = sat(sum_j lambda_j R_j): product inference, centre-average defuzzification.
     Plain floats: nine rules do not pay numpy's per-call overhead."""
-    base = min(indicators[0], indicators[1])
-    g1 = memberships((indicators[0] - base) / indicator_ref)
-    g2 = memberships((indicators[1] - base) / indicator_ref)
-    num = den = 0.0
-    for a, row in zip(g1, _RULES, strict=True):
-        for b, lam in zip(g2, row, strict=True):
-            w = a * b                        # product inference
-            num += lam * w
-            den += w
+    i1, i2 = indicators[0], indicators[1]
+    base = min(i1, i2)
+    x1, x2 = (i1 - base) / indicator_ref, (i2 - base) / indicator_ref
+    g1 = _AT_ZERO if x1 == 0.0 else memberships(x1)
+    g2 = _AT_ZERO if x2 == 0.0 else memberships(x2)
+    # the nine rules written out, row by row (1 kHz hot loop; the same sums as a double loop)
+    (a1, a2, a3), (b1, b2, b3) = g1, g2
+    (l11, l12, l13), (l21, l22, l23), (l31, l32, l33) = _RULES
+    w11, w12, w13 = a1 * b1, a1 * b2, a1 * b3            # product inference
+    w21, w22, w23 = a2 * b1, a2 * b2, a2 * b3
+    w31, w32, w33 = a3 * b1, a3 * b2, a3 * b3
+    num = (0.0 + l11 * w11 + l12 * w12 + l13 * w13 + l21 * w21 + l22 * w22 + l23 * w23
+           + l31 * w31 + l32 * w32 + l33 * w33)
+    den = 0.0 + w11 + w12 + w13 + w21 + w22 + w23 + w31 + w32 + w33
     return min(max(num / den, 0.0), 1.0)

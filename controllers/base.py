@@ -2,7 +2,9 @@
 
 A controller is an object with ``reset()`` and ``step(t, measurements) -> currents`` (A, shape
 (2,), index 0 = left EMA, 1 = right). It sees only what SPEC Sec. 5 lists as measured.
-Internals worth recording go into ``telemetry`` (name -> float or array), refreshed each step.
+Internals worth recording go into ``telemetry`` (name -> float or array), refreshed each step
+with new objects: the loop keeps a reference to each value, so a value must not be updated in
+place afterwards (store a copy or a tuple of a buffer the controller reuses).
 """
 
 from __future__ import annotations

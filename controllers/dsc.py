@@ -25,13 +25,12 @@ is plain floats over the two EMAs (numpy's per-call overhead would dominate at t
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.base import DesignModel
-from controllers.rbf import GaussianRBF
+from controllers.rbf import RBF_UNITS, GaussianRBF
 
 
 @dataclass(frozen=True)
@@ -70,8 +69,10 @@ class DynamicSurface:
         self.b1 = model.torque_constant_n_m_a / model.motor_inertia_kg_m2
         self.b2 = model.motor_damping_n_m_s_rad / model.motor_inertia_kg_m2
         self.b3 = model.transmission_m_rad / model.motor_inertia_kg_m2
-        self.rbf1 = GaussianRBF(g.e1_scale_n, 5)
-        self.rbf2 = GaussianRBF(g.e2_scale_rad_s, 5)
+        self.rbf1 = GaussianRBF(g.e1_scale_n, RBF_UNITS)
+        self.rbf2 = GaussianRBF(g.e2_scale_rad_s, RBF_UNITS)
+        self._rbf1 = self.rbf1.constants()
+        self._rbf2 = self.rbf2.constants()
         ts = model.sample_period_s
         self.filter_a = 1.0 - math.exp(-ts / g.filter_time_s)
         self.reset()
@@ -90,13 +91,22 @@ class DynamicSurface:
         """Step 1: the rotor speed references z3d(1), z3d(2) (rad/s) for allocation mu."""
         g, ts = self.g, self.m.sample_period_s
         e1 = d_f - g.f_ref_n
-        r1 = self.rbf1(e1)
-        adapt = sum(map(operator.mul, self.psi1, r1))
-        v = carriage_velocity.tolist()
-        x = (v[0] - v[1]) + 2 * self.alpha1 * (-g.sigma1 * e1 - adapt
-                                               - g.eta1 * _sgn(e1, g.boundary))
-        k = ts * g.varpi1
-        self.psi1 = [p + k * (e1 * r - g.rho1 * p) for p, r in zip(self.psi1, r1, strict=True)]
+        # the RBF layer and sum(psi * R) written out (hot loop; same expressions as the
+        # GaussianRBF call and the sum, so bit-identical)
+        rscale, rk, (c1, c2, c3, c4, c5) = self._rbf1
+        exp, xn = math.exp, e1 / rscale
+        r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
+                              exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
+                              exp(rk * (xn - c5) ** 2))
+        p1, p2, p3, p4, p5 = self.psi1
+        adapt = 0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
+        v0, v1 = carriage_velocity.tolist()
+        x = (v0 - v1) + 2 * self.alpha1 * (-g.sigma1 * e1 - adapt
+                                           - g.eta1 * _sgn(e1, g.boundary))
+        k, rho = ts * g.varpi1, g.rho1
+        self.psi1 = [p1 + k * (e1 * r1 - rho * p1), p2 + k * (e1 * r2 - rho * p2),
+                     p3 + k * (e1 * r3 - rho * p3), p4 + k * (e1 * r4 - rho * p4),
+                     p5 + k * (e1 * r5 - rho * p5)]
         self.e1, self.x = e1, x
         self.z3d = [mu * x / self.z, (mu - 1.0) * x / self.z]
         return self.z3d
@@ -110,27 +120,42 @@ class DynamicSurface:
             self.zbar = list(self.z3d)
         w, lim = g.barrier_rad_s, self.m.current_limit_a
         lim_e = 0.999 * w
-        k2 = ts * g.varpi2
+        k2, rho2 = ts * g.varpi2, g.rho2
+        b1, b2, b3 = self.b1, self.b2, self.b3
+        theta_f, filter_a, boundary = g.filter_time_s, self.filter_a, g.boundary
+        sigma2, eta2, chi_a, chi_b, chi_c = g.sigma2, g.eta2, g.chi_a, g.chi_b, g.chi_c
+        rscale, rk, (c1, c2, c3, c4, c5) = self._rbf2
+        exp = math.exp
         speeds, forces = speed.tolist(), ema_force.tolist()
+        zbars, z3ds, out = self.zbar, self.z3d, self._out
         for i in range(2):
-            z3, zbar, z3d = speeds[i], self.zbar[i], self.z3d[i]
-            zbar_dot = (z3d - zbar) / g.filter_time_s
+            z3, zbar, z3d = speeds[i], zbars[i], z3ds[i]
+            zbar_dot = (z3d - zbar) / theta_f
             e2 = z3 - zbar
             e2c = min(max(e2, -lim_e), lim_e)
             gam = 1.0 / (w * w - e2c * e2c)
             gp1 = gam + 1.0
-            r2 = self.rbf2(e2)
-            psi = self.psi2[i]
-            adapt = sum(map(operator.mul, psi, r2))
-            v = (self.b2 * z3 + self.b3 * forces[i] - g.eta2 * _sgn(gp1 * e2, g.boundary)
-                 - adapt - g.sigma2 * e2 + fault_compensation[i]
-                 - (g.chi_a + gam * g.chi_b + gam * gam * g.chi_c) * e2 / gp1 + zbar_dot)
-            u = v / self.b1
+            xn = e2 / rscale                 # written out as in virtual_speeds
+            r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
+                                  exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
+                                  exp(rk * (xn - c5) ** 2))
+            p1, p2, p3, p4, p5 = self.psi2[i]
+            adapt = 0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
+            s = gp1 * e2
+            if boundary > 0:
+                sg = math.tanh(s / boundary)
+            else:
+                sg = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
+            v = (b2 * z3 + b3 * forces[i] - eta2 * sg
+                 - adapt - sigma2 * e2 + fault_compensation[i]
+                 - (chi_a + gam * chi_b + gam * gam * chi_c) * e2 / gp1 + zbar_dot)
+            u = v / b1
             # anti-windup: no learning while saturated in the direction it would push further
-            learn = 0.0 if (abs(u) >= lim and u * e2 < 0) else e2 * gp1
-            self.psi2[i] = [p + k2 * (learn * r - g.rho2 * p)
-                            for p, r in zip(psi, r2)]  # noqa: B905 (hot loop)
-            self.zbar[i] = zbar + self.filter_a * (z3d - zbar)
+            le = 0.0 if (abs(u) >= lim and u * e2 < 0) else e2 * gp1
+            self.psi2[i] = [p1 + k2 * (le * r1 - rho2 * p1), p2 + k2 * (le * r2 - rho2 * p2),
+                            p3 + k2 * (le * r3 - rho2 * p3), p4 + k2 * (le * r4 - rho2 * p4),
+                            p5 + k2 * (le * r5 - rho2 * p5)]
+            zbars[i] = zbar + filter_a * (z3d - zbar)
             self.e2[i] = e2
-            self._out[i] = min(max(u, -lim), lim)
-        return self._out
+            out[i] = min(max(u, -lim), lim)
+        return out

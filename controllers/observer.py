@@ -33,14 +33,13 @@ loops over the two EMAs in plain floats: with 2-vectors, numpy's ~1 us per call 
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.base import DesignModel
 from controllers.lmi import observer_matrix, satisfies
-from controllers.rbf import GaussianRBF
+from controllers.rbf import RBF_UNITS, GaussianRBF
 
 
 @dataclass(frozen=True)
@@ -74,7 +73,7 @@ class FaultObserver:
             from controllers.lmi import solve_observer_lmi
             w = solve_observer_lmi(self.a, self.alpha, g.sigma)
         self.w = w
-        self.rbf = GaussianRBF(g.speed_scale_rad_s, 5)
+        self.rbf = GaussianRBF(g.speed_scale_rad_s, RBF_UNITS)
         self.n_units = self.rbf.size + 1                       # + the constant unit
         self.power = g.p_s / g.p_x
         self.kt_j = model.torque_constant_n_m_a / model.motor_inertia_kg_m2
@@ -88,6 +87,12 @@ class FaultObserver:
         q = -math.expm1(-b * ts) / b if b > 0 else ts            # (1 - e^{-b ts}) / b
         self._phi01, self._phi11 = q, math.exp(-b * ts)
         self._gam00, self._gam01, self._gam11 = ts, ((ts - q) / b if b > 0 else ts * ts / 2), q
+        # per-sample constants, unpacked once (see update)
+        self._k = (*g.alpha, *g.delta, *g.theta, self.power, self.kt_j, self.load_j)
+        (w00, w01), (w10, w11) = self.w.tolist()
+        self._kw = (w00, w01, w10, w11, *g.gamma)
+        self._zoh = (self._phi01, self._phi11, self._gam00, self._gam01, self._gam11)
+        self._rbf = self.rbf.constants()
         self.reset()
 
     def reset(self) -> None:
@@ -101,41 +106,48 @@ class FaultObserver:
     def update(self, angle: np.ndarray, speed: np.ndarray, current: np.ndarray,
                ema_force: np.ndarray) -> None:
         """One 1 kHz step with the measured state, current and EMA force of both EMAs."""
-        ts, mul = self.m.sample_period_s, operator.mul
-        a1, a2 = self.g.alpha
-        d1, d2 = self.g.delta
-        t1, t2 = self.g.theta
-        g1, g2 = self.g.gamma
-        pw = self.power
-        (w00, w01), (w10, w11) = self.w.tolist()
+        # Written out for the fixed layer of RBF_UNITS Gaussians + the constant unit: this runs
+        # 1000 times per simulated second and Python's loop, call and attribute overhead was
+        # more than half its cost (issue #6 profile). The expressions and their order are
+        # those of GaussianRBF and of sum(psi * R), so the result is bit-identical to the loop.
+        ts = self.m.sample_period_s
+        a1, a2, d1, d2, t1, t2, pw, kt_j, load_j = self._k
+        w00, w01, w10, w11, g1, g2 = self._kw
+        phi01, phi11, gam00, gam01, gam11 = self._zoh
+        rscale, rk, (c1, c2, c3, c4, c5) = self._rbf
         tau = self.g.indicator_time_s
         angles, speeds = angle.tolist(), speed.tolist()
         currents, forces = current.tolist(), ema_force.tolist()
         if self.zhat is None:
             self.zhat = [[angles[i], speeds[i]] for i in range(2)]
+        exp, copysign = math.exp, math.copysign
         for i in range(2):
             z1, z2 = angles[i], speeds[i]
             zh1, zh2 = self.zhat[i]
             e1, e2 = zh1 - z1, zh2 - z2
-            chi1 = math.copysign(abs(e1) ** pw + t1, e1) if e1 else 0.0
-            chi2 = math.copysign(abs(e2) ** pw + t2, e2) if e2 else 0.0
-            r = [1.0, *self.rbf(z2)]
-            pa, pb = self.psi[i]
-            comp1 = sum(map(mul, pa, r))
-            comp2 = sum(map(mul, pb, r))
+            chi1 = copysign(abs(e1) ** pw + t1, e1) if e1 else 0.0
+            chi2 = copysign(abs(e2) ** pw + t2, e2) if e2 else 0.0
+            xn = z2 / rscale                     # R = [1, Gaussians over the speed]
+            r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
+                                  exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
+                                  exp(rk * (xn - c5) ** 2))
+            (p0, p1, p2, p3, p4, p5), (q0, q1, q2, q3, q4, q5) = self.psi[i]
+            comp1 = 0 + p0 * 1.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
+            comp2 = 0 + q0 * 1.0 + q1 * r1 + q2 * r2 + q3 * r3 + q4 * r4 + q5 * r5
             corr1, corr2 = d1 * chi1 + comp1, d2 * chi2 + comp2
-            self.fault[i] = [-(a1 * e1 + corr1), -(a2 * e2 + corr2)]
+            f2 = -(a2 * e2 + corr2)
+            self.fault[i] = [-(a1 * e1 + corr1), f2]
             # zhat' = A zhat + h u + G - alpha e - correction, inputs held over the sample
             v1 = -a1 * e1 - corr1
-            v2 = self.kt_j * currents[i] - self.load_j * forces[i] - a2 * e2 - corr2
-            self.zhat[i] = [zh1 + self._phi01 * zh2 + self._gam00 * v1 + self._gam01 * v2,
-                            self._phi11 * zh2 + self._gam11 * v2]
+            v2 = kt_j * currents[i] - load_j * forces[i] - a2 * e2 - corr2
+            self.zhat[i] = [zh1 + phi01 * zh2 + gam00 * v1 + gam01 * v2, phi11 * zh2 + gam11 * v2]
             ew1 = (e1 * w00 + e2 * w10) * ts * g1                # (e^T W Gamma) ts
             ew2 = (e1 * w01 + e2 * w11) * ts * g2
-            self.psi[i] = [[p + x * ew1 for p, x in zip(pa, r)],  # noqa: B905 (hot loop)
-                           [p + x * ew2 for p, x in zip(pb, r)]]  # noqa: B905
+            self.psi[i] = [[p0 + 1.0 * ew1, p1 + r1 * ew1, p2 + r2 * ew1, p3 + r3 * ew1,
+                            p4 + r4 * ew1, p5 + r5 * ew1],
+                           [q0 + 1.0 * ew2, q1 + r1 * ew2, q2 + r2 * ew2, q3 + r3 * ew2,
+                            q4 + r4 * ew2, q5 + r5 * ew2]]
             self.e[i] = [e1, e2]
-            f2 = self.fault[i][1]
             if tau > 0:
                 self.indicator[i] += ts * (abs(f2) - self.indicator[i] / tau)
             else:

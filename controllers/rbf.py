@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import math
 
+# Gaussians per layer in every controller; the hot loops of observer.py and dsc.py are written
+# out for this size.
+RBF_UNITS = 5
+
 
 class GaussianRBF:
     """Hidden layer R_j(x) = exp(-((x/s - c_j)/w)^2 / 2): ``n`` centres c_j evenly spread over
@@ -12,7 +16,7 @@ class GaussianRBF:
     Plain floats: the controllers evaluate it for one input at a time at 1 kHz, where numpy's
     per-call overhead would dominate."""
 
-    def __init__(self, scale: float, n: int = 5):
+    def __init__(self, scale: float, n: int = RBF_UNITS):
         self.scale = float(scale)
         self.size = n
         self.centres = [-1.0 + 2.0 * j / (n - 1) for j in range(n)] if n > 1 else [0.0]
@@ -22,3 +26,8 @@ class GaussianRBF:
     def __call__(self, x: float) -> list[float]:
         xn, k = x / self.scale, self._k
         return [math.exp(k * (xn - c) ** 2) for c in self.centres]
+
+    def constants(self) -> tuple[float, float, tuple[float, ...]]:
+        """(scale, exponent factor, centres): for callers that write the layer out in a hot
+        loop as exp(k (x/scale - c)^2), the same expression as :meth:`__call__`."""
+        return self.scale, self._k, tuple(self.centres)

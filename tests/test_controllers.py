@@ -105,3 +105,46 @@ def test_controllers_return_bounded_currents_on_random_measurements():
                                                               [10], [0.1]])
             u = ctl.step(0.0, y)
             assert u.shape == (2,) and np.all(np.abs(u) <= MODEL.current_limit_a)
+
+
+def test_telemetry_values_are_snapshots_not_updated_in_place():
+    """The sampled loop keeps a reference to each telemetry value (controllers/base.py)."""
+    rng = np.random.default_rng(5)
+    for ctl in (AfodstControl(MODEL), AfsmcControl(MODEL)):
+        ctl.step(0.0, Measurements.view(rng.normal(size=(7, 2))))
+        kept = dict(ctl.telemetry)
+        copies = {k: np.array(v, dtype=float) for k, v in kept.items()}
+        ctl.step(1e-3, Measurements.view(rng.normal(size=(7, 2))))
+        for k, v in kept.items():
+            np.testing.assert_array_equal(np.array(v, dtype=float), copies[k], err_msg=k)
+        assert any(not np.array_equal(np.array(ctl.telemetry[k], dtype=float), copies[k])
+                   for k in kept)                        # and the step did change something
+
+
+def test_written_out_rbf_terms_equal_the_rbf_layer_exactly():
+    """dsc.py and observer.py write the RBF layer out for speed: same numbers, bit for bit."""
+    rng = np.random.default_rng(11)
+    dsc = DynamicSurface(MODEL, DscGains())
+    dsc.psi1 = list(rng.normal(size=dsc.rbf1.size))
+    psi, e1, v = list(dsc.psi1), 0.37, np.array([1e-4, -2e-4])
+    dsc.virtual_speeds(e1, v, 0.5)
+    g, r = dsc.g, dsc.rbf1(e1)
+    adapt = sum(p * x for p, x in zip(psi, r, strict=True))
+    x = (v[0] - v[1]) + 2 * dsc.alpha1 * (-g.sigma1 * e1 - adapt - g.eta1 * 1.0)
+    assert dsc.x == x
+    k = MODEL.sample_period_s * g.varpi1
+    assert dsc.psi1 == [p + k * (e1 * q - g.rho1 * p) for p, q in zip(psi, r, strict=True)]
+
+    obs = FaultObserver(MODEL, ObserverGains())
+    obs.update(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+    obs.psi = [[list(rng.normal(size=obs.n_units)) for _ in range(2)] for _ in range(2)]
+    psi = [[list(c) for c in side] for side in obs.psi]
+    zhat = [list(z) for z in obs.zhat]
+    speed = np.array([3.0, -7.0])
+    obs.update(np.array([0.01, 0.02]), speed, np.array([0.5, 0.4]), np.array([10.0, 11.0]))
+    for i in range(2):
+        r = [1.0, *obs.rbf(speed[i])]
+        e2 = zhat[i][1] - speed[i]
+        chi2 = math.copysign(abs(e2) ** obs.power + obs.g.theta[1], e2)
+        comp2 = sum(p * x for p, x in zip(psi[i][1], r, strict=True))
+        assert obs.fault[i][1] == -(obs.g.alpha[1] * e2 + obs.g.delta[1] * chi2 + comp2)

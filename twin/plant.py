@@ -161,6 +161,8 @@ class MujocoPlant:
             self._sd_t = self._sd.T
         self._vert = (_as_slice(self.vert_stretch), _as_slice(self.vert_mass))
         self._weight_bias = m.actuator_biasprm[_as_slice(self.vert_weight), 0]   # a view
+        self._lengthspring = m.tendon_lengthspring                              # a view
+        self._cat_drum = tuple(int(i) for i in self.cat_drum_segment)
 
     @classmethod
     def from_params(cls, p: PlantParams, opts: BuildOptions = FREE) -> MujocoPlant:
@@ -290,7 +292,9 @@ class MujocoPlant:
 
     def set_winding_row(self, row: np.ndarray) -> None:
         """Apply one row of :meth:`winding_table`."""
-        self.model.tendon_lengthspring[self.cat_drum_segment] = row
+        (left, right), springs = self._cat_drum, self._lengthspring
+        springs[left] = row[0]
+        springs[right] = row[1]
 
     def set_winding_offsets(self, delta: np.ndarray) -> None:
         """Extra rope length wound onto each drum groove (2,), m."""

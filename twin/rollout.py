@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import operator
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -162,13 +163,14 @@ class SampledLoop:
         moving = np.ones(n, dtype=bool)
         moving[1:] = np.any(np.diff(drum.vertical_length, axis=0) != 0, axis=1) | \
             np.any(np.diff(drum.winding_offset, axis=0) != 0, axis=1)
-        self.moving = moving
+        self.moving = moving.tolist()            # Python bools: cheaper per-sample reads
         changed = np.ones(n, dtype=bool)
         changed[1:] = (np.any(np.diff(faults.efficiency, axis=0) != 0, axis=1) |
                        np.any(np.diff(faults.stuck, axis=0), axis=1))
-        self.fault_changed = changed
-        self.resistance_on = np.any(faults.resistance != 0, axis=1)
-        self.resistance_on[1:] |= self.resistance_on[:-1]       # write the zero after a window
+        self.fault_changed = changed.tolist()
+        resistance_on = np.any(faults.resistance != 0, axis=1)
+        resistance_on[1:] |= resistance_on[:-1]                 # write the zero after a window
+        self.resistance_on = resistance_on.tolist()
         self.transmission_on = faults.any_transmission
         self.brakes = controller.brakes_on
         self.limit = BLOWUP_FACTOR * max(float(np.abs(rec.static_tension_n).max()), 1.0)
@@ -176,9 +178,14 @@ class SampledLoop:
         self.raw = np.zeros((n, 7, 2))           # Measurements rows, as the controller saw them
         self.u = rec.current_cmd_a
         q = [plant.skip_qpos, plant.roll_qpos, plant.drum_qpos]
-        self.q_ids = np.array(q)
+        self.q_ids = tuple(int(i) for i in q)
         self.q = np.zeros((n, 3))
-        self.telemetry = list(rec.telemetry.items())
+        # Telemetry rows are kept as the controller's own values (a tuple per sample) and
+        # unpacked once in finish(): a numpy row write per key and sample cost ~0.35 us each.
+        keys = list(rec.telemetry)
+        self.telemetry_rows: list[tuple] = []
+        self.telemetry_of = (operator.itemgetter(*keys) if len(keys) > 1 else
+                             (lambda tel, key=keys[0]: (tel[key],)) if keys else None)
         self.ctrl, self.qpos = plant.data.ctrl, plant.data.qpos     # views, looked up once
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -189,7 +196,7 @@ class SampledLoop:
         # Measure first: the sensors were computed before this callback with the model as it
         # was, so schedule changes (e.g. a transmission re-base) act from this sample on.
         y = plant.measure()
-        t0, t1 = y.tension_n
+        t0, t1 = y.tension_n.tolist()
         if not (abs(t0) < self.limit and abs(t1) < self.limit):
             bad = 0 if not abs(t0) < self.limit else 1
             raise SimulationDiverged(k * self.period, f"{SIDES[bad]} rope tension (N)",
@@ -212,9 +219,10 @@ class SampledLoop:
         self.raw[k] = plant._buf if y is plant.meas else np.stack(
             [getattr(y, f.name) for f in dataclasses.fields(y)])
         self.u[k] = u
-        self.q[k] = self.qpos.take(self.q_ids)
-        for key, arr in self.telemetry:
-            arr[k] = self.controller.telemetry[key]
+        qpos, (i0, i1, i2) = self.qpos, self.q_ids
+        self.q[k] = (qpos[i0], qpos[i1], qpos[i2])
+        if self.telemetry_of is not None:
+            self.telemetry_rows.append(self.telemetry_of(self.controller.telemetry))
         if k % FRAME_EVERY == 0:
             self.rec.frame_qpos[k // FRAME_EVERY] = self.qpos
         self.k = k + 1
@@ -235,6 +243,10 @@ class SampledLoop:
         rec.drum_angle_rad[:n] = self.q[:n, 2]
         rec.motor_torque_n_m[:n] = (self.plant.p.torque_constant_n_m_a *
                                     self.faults.efficiency[:n] * raw[:n, 6])
+        rows = self.telemetry_rows
+        if rows:
+            for j, arr in enumerate(rec.telemetry.values()):
+                arr[:len(rows)] = np.array([row[j] for row in rows], dtype=float)
 
     def _corrupt(self, y: Measurements) -> Measurements:
         y = y.copy()
