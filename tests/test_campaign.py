@@ -282,3 +282,23 @@ def test_summary_counts_diverged_and_out_of_band_cases():
     assert s["pid"] == {"cases": 3, "within_band": 1, "diverged": 1,
                         "worst_max_ratio": 0.15, "fraction_within_band": 1 / 3}
     assert s["afodst"]["fraction_within_band"] == 1.0
+
+
+def test_cli_gains_file_reaches_every_case(tmp_path, monkeypatch):
+    seen = []
+
+    def runner(task):
+        seen.append(task[2])
+        return FakeRunner()(task)
+
+    monkeypatch.setattr(campaign, "run_case", runner)
+    monkeypatch.setattr(campaign, "make_executor", lambda scheduler, workers: Inline())
+    gains = dataclasses.replace(PidGains(), kp_tension=1.25)
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps({"controllers": {"pid": {"gains": dataclasses.asdict(gains)}}}))
+    argv = ["campaign", "--controllers", "pid", "--kinds", "efficiency", "--sides", "left",
+            "--magnitudes", "0.2,0.4", "--onsets", "0.5", "--duration", "2", "--window", "1",
+            "--csv", str(tmp_path / "c.csv"), "--gains", str(path)]
+    assert main(argv) == 0
+    assert seen == [gains, gains]
+    assert main([*argv[:-1], str(tmp_path / "missing.json")]) == 2

@@ -90,3 +90,46 @@ def test_differential_evolution_spends_the_budget_and_never_returns_worse(tmp_pa
     assert tuning.objective("afodst", dataclasses.replace(
         g, indicator_ref=res["indicator_ref"]), tuning.PRESETS["lab"]) == pytest.approx(
         res["objective_rms_n"], rel=1e-12)
+
+
+SHORT_FAULT = tuning.FaultScenario(
+    "right resistance 0.15 N m, 1-2 s", (tuning.Fault("right", "resistance", 0.15, 1.0, 2.0),),
+    3.0)
+
+
+def test_robust_objective_is_the_worst_over_the_fault_scenarios_too():
+    p, g = tuning.PRESETS["lab"], tuning.base_gains("pid")
+    nominal = tuning.objective("pid", g, p, duration_s=3.0)
+    robust = tuning.objective("pid", g, p, duration_s=3.0, scenarios=(SHORT_FAULT,))
+    assert math.isfinite(nominal) and robust >= nominal
+    ratio = tuning.objective("pid", g, p, duration_s=3.0, scenarios=(SHORT_FAULT,),
+                             metric="max-ratio")
+    assert 0 < ratio <= 0.10                  # in band, and a ratio, not newtons
+    # a fault the loop cannot hold leaves the band: the candidate is rejected
+    heavy = tuning.FaultScenario("1 N m", (tuning.Fault("right", "resistance", 1.0, 1.0, 2.0),),
+                                 3.0)
+    assert tuning.objective("pid", g, p, duration_s=3.0, scenarios=(heavy,)) == math.inf
+
+
+def test_robust_tuning_with_a_tiny_budget_improves_on_the_starting_point():
+    # AFODST, as in the nominal test above: most of its box keeps the band
+    spec = tuning.Objective("lab", (SHORT_FAULT,), "rms", duration_s=3.0)
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        res = tuning.tune("afodst", budget=4, executor=ex, spec=spec)
+    assert res["objective_rms_n"] < res["start_objective_rms_n"]
+    assert SHORT_FAULT.label in res["objective"]
+    g = tuning.AfodstGains.from_dict(res["gains"])
+    assert spec("afodst", g) == res["objective_rms_n"]         # the stored gains were scored
+
+
+def test_robust_tuning_cli_refuses_to_overwrite_the_fair_defaults(tmp_path, capsys):
+    assert main(["tune", "--controller", "pid", "--robust"]) == 2
+    assert "--output" in capsys.readouterr().err
+    assert main(["tune", "--preset", "deep-shaft", "--robust", "--dry-run"]) == 2
+    assert "--robust" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text('duration = 3.0\n[[faults]]\nactuator = "right"\nkind = "stuck"\n'
+                   'start = 1.0\nstop = 9.0\n')
+    assert main(["tune", "--controller", "pid", "--scenarios", str(bad), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "bad.toml: faults[0].stop" in err and len(err.splitlines()) == 1

@@ -177,13 +177,15 @@ class CampaignSpec:
 
 # --- one case -------------------------------------------------------------------------------
 
-def resolve_gains(spec: CampaignSpec) -> dict[str, Any]:
-    """Each controller's gains as ``make_controller`` finds them now (the stored tuned gains,
-    else the hand design; None for ``none``). They travel with every task, so all cases use
-    the same gains wherever they run, even if the gains file changes or differs on a worker."""
+def resolve_gains(spec: CampaignSpec, gains_file: str | None = None) -> dict[str, Any]:
+    """Each controller's gains as ``make_controller`` finds them now (those in
+    ``gains_file``, as ``run --gains`` reads it, else the stored tuned gains, else the hand
+    design; None for ``none``). They travel with every task, so all cases use the same gains
+    wherever they run, even if the gains file changes or differs on a worker."""
     from twin.rollout import make_controller
 
-    return {c: getattr(make_controller(c, PRESETS[spec.preset]), "g", None)
+    return {c: getattr(make_controller(c, PRESETS[spec.preset], gains_file,
+                                       preset=spec.preset), "g", None)
             for c in spec.controllers}
 
 
@@ -512,6 +514,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     help="run length, s (default %(default)s)")
     ca.add_argument("--seed", type=int, default=0, metavar="N",
                     help="campaign seed; each case's seed derives from it and the case")
+    ca.add_argument("--gains", metavar="FILE.json",
+                    help="controller gains (tune --output), for every listed controller")
     ca.add_argument("--workers", type=int, default=2, metavar="N",
                     help="local worker processes, or LocalCluster workers (default 2)")
     ca.add_argument("--scheduler", metavar="tcp://HOST:PORT",
@@ -582,7 +586,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         raise BadInput("--json", "must not be the --csv file")
     n = len(spec.cases())
     t0 = time.perf_counter()
-    gains = resolve_gains(spec)
+    gains = resolve_gains(spec, args.gains)
     ex = make_executor(args.scheduler, args.workers)
     reused: list[int] = []
 

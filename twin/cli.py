@@ -58,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_flags(ex)
     ex.add_argument("--segments", type=int, metavar="N")
     ex.add_argument("-o", "--output", metavar="OUT.xml", default="-")
-    tu = sub.add_parser("tune", help="fair gain tuning on condition 1 (same budget each)")
+    tu = sub.add_parser("tune", help="fair gain tuning on condition 1 (same budget each), "
+                                     "or robust tuning over fault scenarios")
     tu.add_argument("--controller", choices=("pid", "afsmc", "afodst", "all"), default="all")
     tu.add_argument("--budget", type=int, default=None, metavar="N",
                     help="rollouts per controller (default 64)")
@@ -69,6 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="lab: tune the gains; other: tune the scale of the lab gains")
     tu.add_argument("--method", choices=("sobol", "de"), default="sobol",
                     help="sobol search (the stored defaults) or differential evolution")
+    tu.add_argument("--robust", action="store_true",
+                    help="add the built-in fault scenarios (twin.tuning.ROBUST_SCENARIOS)")
+    tu.add_argument("--scenarios", nargs="+", metavar="FILE.toml",
+                    help="add these scenario files' faults to the objective")
+    tu.add_argument("--objective", choices=("rms", "max-ratio"), default="rms",
+                    help="the metric whose worst value over all runs is minimized")
     from twin.campaign import add_parser as add_campaign_parser
     add_campaign_parser(sub)
     be = sub.add_parser("bench", help="closed-loop speed against bare mj_step")
@@ -244,6 +251,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if budget < 1:
         raise BadInput("--budget", f"must be >= 1 (got {budget})")
     if args.preset != "lab":
+        for flag, given in (("--robust", args.robust), ("--scenarios", args.scenarios),
+                            ("--objective", args.objective != "rms")):
+            if given:
+                raise BadInput(flag, f"applies to lab tuning; --preset {args.preset} tunes the "
+                                     "scale of the lab gains on the no-fault cycle")
         scales = {}
         for name in names:
             with tqdm(total=budget + 1, desc=f"scale {name}", file=sys.stderr) as bar:
@@ -258,20 +270,32 @@ def cmd_tune(args: argparse.Namespace) -> int:
                                      f"{args.preset} --controller {args.controller} "
                                      f"--budget {budget}")
         return 0
+    scenarios = (tuning.ROBUST_SCENARIOS if args.robust else ()) + (
+        tuning.scenarios_from_files(args.scenarios, args.preset) if args.scenarios else ())
+    spec = tuning.Objective(args.preset, scenarios, args.objective)
+    if spec != tuning.Objective(args.preset) and not (args.output or args.dry_run):
+        raise BadInput("--output", "fault scenarios or another objective: give --output FILE "
+                                   "(the stored defaults are tuned on condition 1 only, the "
+                                   "fair comparison of table2)")
+    unit = " N" if args.objective == "rms" else ""
     results = {}
     for name in names:
         with tqdm(total=budget, desc=f"tune {name}", file=sys.stderr) as bar:
-            res = tuning.tune(name, budget, method=args.method,
+            res = tuning.tune(name, budget, method=args.method, spec=spec,
                               progress=lambda i, n, b=bar: b.update(i - b.n))
         results[name] = res
         kept = (f", {res['finite']}/{res['evaluations']} runs stayed in the band"
                 if res["finite"] is not None else "")
-        print(f"{name}: rms {res['objective_rms_n']:.4f} N with {res['tuned']} "
+        print(f"{name}: {args.objective} {res['objective_rms_n']:.4f}{unit} (start "
+              f"{res['start_objective_rms_n']:.4f}) with {res['tuned']} "
               f"({res['evaluations']} evaluations{kept})")
     if not args.dry_run:
         from pathlib import Path
         command = (f"hoist-twin tune --controller {args.controller} --budget {budget}"
-                   + (f" --method {args.method}" if args.method != "sobol" else ""))
+                   + (f" --method {args.method}" if args.method != "sobol" else "")
+                   + (" --robust" if args.robust else "")
+                   + (f" --scenarios {' '.join(args.scenarios)}" if args.scenarios else "")
+                   + (f" --objective {args.objective}" if args.objective != "rms" else ""))
         if args.output:
             tuning.save(results, command + f" --output {args.output}", Path(args.output))
         else:

@@ -17,6 +17,15 @@ hand design's condition-1 run (no fault information is used) and kept for every 
 the stored gains are the ones scored.
 
 Reproduce the stored defaults with ``hoist-twin tune`` (controllers/tuned_gains.json).
+
+Robust tuning (``tune --robust`` and/or ``--scenarios FILE.toml ...``, written only to
+``--output``: the stored defaults stay the fair condition-1 ones) adds fault scenarios to the
+same objective: each candidate also runs every fault scenario once (nominal torque constant),
+and its score is the worst over all runs of the chosen metric (``--objective rms``, N, or
+``max-ratio``, max |dF|/F_avg); a run that diverges or leaves the band still scores infinity.
+The built-in set (:data:`ROBUST_SCENARIOS`) is one fault of each kind on both sides with
+windows and magnitudes unlike the paper's conditions 2-4, so ``table2`` stays a test on unseen
+faults.
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ import json
 import math
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +44,8 @@ from scipy.stats import qmc
 
 from controllers import AfodstControl, AfodstGains, AfsmcControl, AfsmcGains, PidControl, PidGains
 from controllers.tuned import GAINS_FILE  # noqa: E402
-from twin.errors import SimulationDiverged
+from twin.errors import BadInput, SimulationDiverged
+from twin.faults import Fault
 from twin.params import PRESETS, PlantParams
 from twin.rollout import design_model, simulate
 
@@ -82,24 +93,92 @@ def build(name: str, p: PlantParams, gains: Any):
 
 
 GAIN_MARGIN_FACTORS = (1.0, 0.5, 2.0)
+METRICS = {"rms": "rms_n", "max-ratio": "max_ratio"}
+
+
+@dataclass(frozen=True)
+class FaultScenario:
+    """One fault run of a robust-tuning objective: ``faults`` over ``duration_s`` on
+    ``params`` (None: the tuning preset's)."""
+
+    label: str
+    faults: tuple[Fault, ...]
+    duration_s: float = 12.0
+    params: PlantParams | None = None
+
+
+# One fault of each kind, both sides, away from the paper's windows (2.5-4 s, 8.2-10.1 s) and
+# magnitudes (z_mulf 0.3/0.6/1 with 0.1 N m resistance on the right): table2 stays unseen.
+ROBUST_SCENARIOS = (
+    FaultScenario("left efficiency 0.5, 4-7 s", (Fault("left", "efficiency", 0.5, 4.0, 7.0),)),
+    FaultScenario("right resistance 0.15 N m, 5-6.5 s",
+                  (Fault("right", "resistance", 0.15, 5.0, 6.5),)),
+    FaultScenario("right stuck, 6-7 s", (Fault("right", "stuck", 0.0, 6.0, 7.0),)),
+    FaultScenario("left transmission 0.8, 3-5 s", (Fault("left", "transmission", 0.8, 3.0, 5.0),)),
+)
+
+
+def scenarios_from_files(paths: list[str], preset: str) -> tuple[FaultScenario, ...]:
+    """Fault scenarios from scenario TOML files (their faults, paper condition, duration and
+    plant overrides; controller, plant and seed are the tuner's)."""
+    from twin.scenario import load
+    out = []
+    for path in paths:
+        try:
+            sc = load(path)
+            sc.validate()
+        except BadInput as e:                  # name the file as well as the key
+            raise BadInput(f"{path}: {e.field}", str(e).split(": ", 1)[1]) from None
+        if sc.preset != preset:
+            raise BadInput(f"{path}: preset", f"is {sc.preset!r}, but tuning runs on "
+                                              f"{preset!r}")
+        out.append(FaultScenario(str(path), tuple(sc.fault_list()), sc.duration,
+                                 sc.params() if sc.plant_overrides else None))
+    return tuple(out)
 
 
 def objective(name: str, gains: Any, p: PlantParams, seed: int = TUNING_SEED,
-              duration_s: float = 12.0) -> float:
-    """Worst rms of dF on condition 1 over the torque-constant factors; inf if any run
-    diverges or leaves the 10 % band."""
+              duration_s: float = 12.0, scenarios: tuple[FaultScenario, ...] = (),
+              metric: str = "rms") -> float:
+    """Worst ``metric`` of dF on condition 1 over the torque-constant factors and over the
+    fault ``scenarios`` (nominal torque constant); inf if any run diverges or leaves the
+    10 % band. The controller is always designed for ``p``."""
+    key = METRICS[metric]
+    runs = [(p.replace(motor_flux_wb=p.motor_flux_wb * f), [], duration_s)
+            for f in GAIN_MARGIN_FACTORS]
+    runs += [(sc.params or p, list(sc.faults), sc.duration_s) for sc in scenarios]
     worst = 0.0
-    for factor in GAIN_MARGIN_FACTORS:
-        plant = p.replace(motor_flux_wb=p.motor_flux_wb * factor)
+    for plant, faults, duration in runs:
         try:
-            r = simulate(plant, build(name, p, gains), [], duration_s, seed)
+            r = simulate(plant, build(name, p, gains), faults, duration, seed)
         except (SimulationDiverged, ValueError, FloatingPointError):
             return math.inf
         m = r.metrics()
-        if not (math.isfinite(m["rms_n"]) and m["within_regulation"]):
+        if not (math.isfinite(m[key]) and m["within_regulation"]):
             return math.inf
-        worst = max(worst, m["rms_n"])
+        worst = max(worst, m[key])
     return worst
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What a candidate is scored on (picklable, for process pools)."""
+
+    preset: str = "lab"
+    scenarios: tuple[FaultScenario, ...] = ()
+    metric: str = "rms"
+    duration_s: float = 12.0
+
+    def __call__(self, name: str, gains: Any) -> float:
+        return objective(name, gains, PRESETS[self.preset], duration_s=self.duration_s,
+                         scenarios=self.scenarios, metric=self.metric)
+
+    def describe(self) -> str:
+        head = (f"worst {self.metric} over condition 1 ({self.duration_s:g} s) at K_t x "
+                f"{', '.join(f'{f:g}' for f in GAIN_MARGIN_FACTORS)}")
+        if self.scenarios:
+            head += " and the fault scenarios: " + "; ".join(sc.label for sc in self.scenarios)
+        return head
 
 
 def healthy_indicator_level(gains: AfodstGains, p: PlantParams) -> float:
@@ -114,9 +193,9 @@ def _with_point(base: Any, point: dict[str, float]) -> Any:
     return base
 
 
-def _evaluate(args: tuple[str, Any, dict, str]) -> float:
-    name, base, point, preset = args
-    return objective(name, _with_point(base, point), PRESETS[preset])
+def _evaluate(args: tuple[str, Any, dict, Objective]) -> float:
+    name, base, point, spec = args
+    return spec(name, _with_point(base, point))
 
 
 def _score_all(fn: Callable[[Any], float], jobs: list, executor: Executor | None,
@@ -152,16 +231,16 @@ def candidates(name: str, budget: int, seed: int = 0) -> list[dict[str, float]]:
 class _LogObjective:
     """Picklable objective over log-gains for scipy's differential evolution."""
 
-    def __init__(self, name: str, base: Any, preset: str):
-        self.name, self.base, self.preset = name, base, preset
+    def __init__(self, name: str, base: Any, spec: Objective):
+        self.name, self.base, self.spec = name, base, spec
 
     def __call__(self, x: np.ndarray) -> float:
         point = {path: float(math.exp(v)) for path, v in zip(SPACES[self.name], x, strict=True)}
-        score = _evaluate((self.name, self.base, point, self.preset))
+        score = _evaluate((self.name, self.base, point, self.spec))
         return score if math.isfinite(score) else 1e6     # DE needs finite values
 
 
-def tune_de(name: str, base: Any, budget: int, preset: str, executor: Executor | None,
+def tune_de(name: str, base: Any, budget: int, spec: Objective, executor: Executor | None,
             progress: Callable[[int, int], None] | None) -> tuple[dict[str, float], float, int]:
     """scipy.optimize.differential_evolution over the same log box, with the executor's map
     as ``workers``; population 2 x dims, as many generations as the budget allows (the
@@ -183,7 +262,7 @@ def tune_de(name: str, base: Any, budget: int, preset: str, executor: Executor |
             progress(min(done[0], budget), budget)
         return out
     try:
-        res = differential_evolution(_LogObjective(name, base, preset), bounds, popsize=2,
+        res = differential_evolution(_LogObjective(name, base, spec), bounds, popsize=2,
                                      maxiter=generations, seed=0, polish=False, init="sobol",
                                      updating="deferred", workers=mapper, tol=0.0)
     finally:
@@ -197,22 +276,25 @@ def tune_de(name: str, base: Any, budget: int, preset: str, executor: Executor |
 def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
          executor: Executor | None = None,
          progress: Callable[[int, int], None] | None = None,
-         method: str = "sobol") -> dict[str, Any]:
+         method: str = "sobol", spec: Objective | None = None) -> dict[str, Any]:
     """Tune one controller; returns {'gains', 'objective_rms_n', 'budget', ...}.
-    ``method``: "sobol" (the stored defaults' method) or "de" (differential evolution)."""
+    ``method``: "sobol" (the stored defaults' method) or "de" (differential evolution).
+    ``spec``: the objective (default: the fair condition-1 one on ``preset``); with fault
+    scenarios or another metric, 'objective_rms_n' holds that objective's value."""
+    spec = spec or Objective(preset)
     base = base_gains(name)
     result: dict[str, Any] = {}
     if name == "afodst":
-        ref = healthy_indicator_level(base, PRESETS[preset])
+        ref = healthy_indicator_level(base, PRESETS[spec.preset])
         base = dataclasses.replace(base, indicator_ref=ref)
         result["indicator_ref"] = ref
-    start = _evaluate((name, base, {}, preset))
+    start = _evaluate((name, base, {}, spec))
     if method == "de":
-        point, score, evaluations = tune_de(name, base, budget, preset, executor, progress)
+        point, score, evaluations = tune_de(name, base, budget, spec, executor, progress)
         finite = None                       # DE sees out-of-band runs only as a penalty
     else:
         points = candidates(name, budget)
-        scores = _score_all(_evaluate, [(name, base, pt, preset) for pt in points], executor,
+        scores = _score_all(_evaluate, [(name, base, pt, spec) for pt in points], executor,
                             progress)
         best = int(np.argmin(scores))
         point, score = points[best], scores[best]
@@ -220,6 +302,8 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
     if not score < start:                   # never return worse than the starting point
         point, score = {}, start
     gains = _with_point(base, point)
+    if spec != Objective(spec.preset):
+        result["objective"] = spec.describe()
     result.update({"method": method, "objective_rms_n": score, "start_objective_rms_n": start,
                    "budget": budget, "evaluations": evaluations, "finite": finite,
                    "tuned": point, "gains": dataclasses.asdict(gains)})
