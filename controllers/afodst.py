@@ -20,6 +20,7 @@ class AfodstGains:
     observer: ObserverGains = field(default_factory=ObserverGains)
     dsc: DscGains = field(default_factory=DscGains)
     indicator_ref: float = 50.0     # rad/s: indicator value that counts as a 'medium' fault
+    #                                 (calibrated with the dead band: twin/tuning.py)
     lmi_w: tuple[tuple[float, float], tuple[float, float]] | None = None   # solved W of eq. 15
 
     @classmethod

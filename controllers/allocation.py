@@ -1,9 +1,10 @@
 """Fuzzy control allocation (paper eqs. 31-33): the left EMA's share mu in [0, 1].
 
 Inputs: each fault indicator's excess over the healthier EMA's, normalized by
-``indicator_ref`` (the healthy indicator level measured on condition 1). Model error that both
-EMAs share (drivetrain friction, the unmodelled carriage) raises both indicators alike; only a
-difference says which EMA to trust less. Three Gaussian fuzzy sets
+``indicator_ref`` (the indicator level that counts as a 'medium' fault; calibrated with the
+observer's friction dead band on a no-fault run, twin/tuning.py). Model error that both EMAs
+share (the unmodelled carriage, friction beyond the dead band) raises both indicators alike;
+only a difference says which EMA to trust less. Three Gaussian fuzzy sets
 per input (small, medium, large, centred at 0, 1, 2), product inference, centre-average
 defuzzification, mu = sat(psi^T R(Delta)). The paper gives no rule table; this one is
 symmetric: equal health -> 0.5; the healthier EMA takes more, the more so the larger the

@@ -21,6 +21,16 @@ its magnitude is integrated with a forgetting time (``indicator_time_s``): a pur
 integral never forgets a cleared fault and cancels over the sinusoidal f_af1.
 ``indicator_time_s = 0`` gives the paper's pure integral.
 
+Friction dead band (``indicator_deadband``, rad/s^2; 0 = off): only the part of |f_hat_2|
+above it is integrated. A healthy EMA's residual is bounded by its Coulomb drag: slipping it is
+F_c/J_hs, stuck it is the net applied torque, which stays below F_c/J_hs or the rotor breaks
+away. On the lab twin |f_hat_2| of a healthy EMA piles up at that bound (0.1 N m / 4e-5 kg m^2
+= 2500 rad/s^2; 99.9 % quantile 2506), and a dead EMA looks exactly like a healthy one in
+stick until its command exceeds the bound, after which only the dead one's residual grows. So
+a residual inside the bound is no evidence of a fault, and without the band stick-slip set
+both indicators (~560-820 healthy, the dead EMA adding ~50-140) and moved mu either way. The
+band is calibrated on a no-fault run (twin/tuning.py) and needs no friction model.
+
 Discretization at the 1 kHz sample: the motor model z' = A z + h u + G is propagated exactly
 for inputs held over the sample (closed-form ZOH of A), so a healthy, exactly modelled EMA shows
 no fault (forward Euler would report a spurious fault of the order of ts/2 times the jerk).
@@ -57,6 +67,7 @@ class ObserverGains:
     sigma: float = 0.1                                 # H-infinity level of eq. (15)
     speed_scale_rad_s: float = 50.0                    # RBF input normalization
     indicator_time_s: float = 0.5
+    indicator_deadband: float = 0.0                    # rad/s^2, see the module docstring
 
 
 class FaultObserver:
@@ -115,7 +126,7 @@ class FaultObserver:
         w00, w01, w10, w11, g1, g2 = self._kw
         phi01, phi11, gam00, gam01, gam11 = self._zoh
         rscale, rk, (c1, c2, c3, c4, c5) = self._rbf
-        tau = self.g.indicator_time_s
+        tau, band = self.g.indicator_time_s, self.g.indicator_deadband
         angles, speeds = angle.tolist(), speed.tolist()
         currents, forces = current.tolist(), ema_force.tolist()
         if self.zhat is None:
@@ -149,7 +160,9 @@ class FaultObserver:
                             q4 + r4 * ew2, q5 + r5 * ew2]]
             self.e[i] = [e1, e2]
             if tau > 0:
-                self.indicator[i] += ts * (abs(f2) - self.indicator[i] / tau)
+                excess = abs(f2) - band if band else abs(f2)
+                self.indicator[i] += ts * ((excess if excess > 0 else 0.0)
+                                           - self.indicator[i] / tau)
             else:
                 self.indicator[i] -= ts * f2
 

@@ -27,11 +27,10 @@ def test_afodst_keeps_condition_4_within_the_band(afodst_condition_4):
     assert afodst_condition_4.metrics()["within_regulation"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured with the stored gains: mu only reaches ~0.53 in the fault windows. Drivetrain "
-    "stick-slip raises both EMAs' fault indicators to ~560-820 (healthy) while the dead EMA "
-    "adds only ~50-140, so the fuzzy allocation barely shifts; see the issue #3 note"))
 def test_allocation_moves_to_the_healthy_left_ema_during_faults(afodst_condition_4):
+    # Measured with the stored gains: mu 0.500 before the faults, ~0.62 in the windows (max
+    # ~0.71), indicators ~0.01 (left) against ~75 (right). Before the observer's friction
+    # dead band, stick-slip set both indicators (~560-820) and mu stayed within 0.46-0.58.
     r = afodst_condition_4
     t, mu = r.time_s, r.telemetry["allocation_mu"]
     before = mu[(t > 1.0) & (t < 2.4)]

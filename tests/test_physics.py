@@ -191,3 +191,5 @@ def test_divergence_stops_with_time_and_quantity(lab, monkeypatch):
     with pytest.raises(SimulationDiverged, match=r"t = \d+\.\d+ s: .*= ") as err:
         simulate(undamped, PidControl(design_model(undamped)), [], 5.0)
     assert 0 < err.value.time_s < 5.0
+    import gc
+    assert gc.isenabled()                  # the rollout paused the collector; it is back on

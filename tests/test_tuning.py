@@ -87,8 +87,9 @@ def test_differential_evolution_spends_the_budget_and_never_returns_worse(tmp_pa
     assert res["method"] == "de" and res["evaluations"] == 16     # 8 x (1 + 1 generation)
     assert res["objective_rms_n"] <= res["start_objective_rms_n"]
     g = tuning._with_point(tuning.base_gains("afodst"), res["tuned"])
-    assert tuning.objective("afodst", dataclasses.replace(
-        g, indicator_ref=res["indicator_ref"]), tuning.PRESETS["lab"]) == pytest.approx(
+    g = dataclasses.replace(g, indicator_ref=res["indicator_ref"], observer=dataclasses.replace(
+        g.observer, indicator_deadband=res["indicator_deadband"]))
+    assert tuning.objective("afodst", g, tuning.PRESETS["lab"]) == pytest.approx(
         res["objective_rms_n"], rel=1e-12)
 
 

@@ -37,10 +37,15 @@ instants and held in between (the d(M)/dt terms are neglected, as in the MJCF an
 
 Coulomb friction (guide friction ``guide_friction_n`` on the skip, drivetrain friction
 ``drivetrain_friction_n_m`` on the rotors when the parameter set has it) is the smooth law
-``F tanh(v / v_eps)`` with ``v_eps = 1e-5 hoist_speed_m_s`` at the skip, and the same speed at
-the nut for the rotors (``v_eps / (z_bc z_gb)``, 0.0126 rad/s on the lab rig): an ideal Coulomb
-law to within the regularization (a ten times smaller v_eps changed a 3 s lab PID run's rms by
-0.3 %; below breakaway a rotor creeps at most at v_eps atanh(torque/F)). MuJoCo's ``frictionloss``
+``F tanh(v / v_eps)`` with ``v_eps = 1e-6 hoist_speed_m_s`` at the skip, and the same speed at
+the nut for the rotors (``v_eps / (z_bc z_gb)``, 1.26e-3 rad/s on the lab rig): an ideal Coulomb
+law to within the regularization. Below breakaway a rotor creeps at v_eps atanh(torque/F), which
+grows without bound as the torque nears F, and that is where a closed loop with friction sits
+(the controllers hold the current at breakaway between slips). So v_eps is set in that regime,
+by validate case f (a sine current peaking 2 % above breakaway on the left EMA, drum at rest):
+the tension-difference NRMSE against a ten times smaller v_eps is 6 % at 1e-5 (the rotor creeps
+on after each slip; the MJCF, at dt 0.2 ms, differs by 5.4 %) and 0.7 % at 1e-6 (MJCF: 0.8 %;
+the MJCF at dt/8 is within 0.4 % of it). The wall time does not change. MuJoCo's ``frictionloss``
 is a soft constraint, not this law: with its default solref/solimp a light rotor below
 breakaway creeps like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m
 applied: 1.29 rad/s). A braked rotor's friction is left out (see
@@ -61,7 +66,7 @@ without Coulomb friction is linear time-invariant there: ``x' = A x + B w``, con
   from sample to sample with the Jacobian supplied (constant A, plus the friction terms'
   derivative). The system is stiff: rope modes up to ~400 Hz on the lab rig (2.3 krad/s at the
   rope end), the current loop at 1/tau = 2000 1/s, a braked rotor at -2.5e9 1/s and the
-  friction law's F/(v_eps J) ~ 2e5 1/s, so explicit methods would need nanosecond steps;
+  friction law's F/(v_eps J) ~ 2e6 1/s, so explicit methods would need nanosecond steps;
   ``"Radau"`` (implicit, L-stable, order 5) or LSODA (stiff BDF when needed) take steps set
   by accuracy. Tolerances: ``rtol = 1e-8``; ``atol`` per state, 1e-6 of the static tension
   link stretch (m_k g / 2)/k_cn in each coordinate's own units (divided by the drum or sheave
@@ -106,7 +111,7 @@ from twin.rollout import BLOWUP_FACTOR, FRAME_EVERY, Rollout, empty_rollout
 METHODS = ("expm", "Radau", "BDF", "LSODA")
 RTOL = 1e-8
 ATOL_FRACTION = 1e-6          # of the static tension-link stretch, per coordinate
-FRICTION_SMOOTHING = 1e-5     # v_eps / (cruise speed) for the tanh Coulomb laws
+FRICTION_SMOOTHING = 1e-6     # v_eps / (cruise speed) for the tanh Coulomb laws
 
 Linear = dict[str, float]     # a linear form: coordinate name -> coefficient
 _BLAS_THREADS = (("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
@@ -623,7 +628,7 @@ class OdePlant:
     def active_friction(self) -> list[tuple[int, float, float, int | None]]:
         """The Coulomb terms acting over this interval: a braked rotor's drivetrain friction
         is left out (the brake holds the rotor to a creep of torque/brake ~1e-7 rad/s on the
-        lab rig, where F tanh(v/v_eps) would be ~1e-6 F)."""
+        lab rig, where F tanh(v/v_eps) would be ~1e-4 F)."""
         return [c for c in self.coulomb if c[3] is None or not self.brakes[c[3]]]
 
     def interval_method(self) -> str:

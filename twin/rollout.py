@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import gc
 import math
 import operator
 import threading
@@ -296,6 +297,11 @@ def simulate(p: PlantParams, controller: Controller, faults: list[Fault], durati
     total = n * sps
     chunk = max(sps, int(round(CHECK_EVERY_S / plant.dt)))
     t0 = time.perf_counter()
+    # The cyclic garbage collector is paused for the stepping: the controllers' short-lived
+    # per-sample lists triggered ~100 collections per 12 s lab run (~3 % of its wall time,
+    # measured with gc.callbacks) and the loop creates no reference cycles to collect.
+    collect = gc.isenabled()
+    gc.disable()
     try:
         with control_callback(loop):
             done = 0
@@ -308,6 +314,8 @@ def simulate(p: PlantParams, controller: Controller, faults: list[Fault], durati
         e.rollout = rec          # what ran, for a partial recording
         raise
     finally:
+        if collect:
+            gc.enable()
         rec.wall_s = time.perf_counter() - t0
         loop.finish()
     return rec

@@ -12,9 +12,10 @@ at the edge of stability, which went unstable late in the hoist (short, stiff ro
 fault changed the loop (measured on an earlier twin whose drivetrain friction was too soft:
 PID and AFSMC oscillating to > 100 N in conditions 2-4).
 Every controller gets the same budget and the same number of tuned gains (four). For AFODST
-the fault-indicator scale is set before the search from the healthy indicator level of the
-hand design's condition-1 run (no fault information is used) and kept for every candidate, so
-the stored gains are the ones scored.
+the fault indicator (its friction dead band and the allocation's scale) is calibrated before
+the search on the hand design's condition-1 run (no fault information is used,
+:func:`calibrated_indicator`) and kept for every candidate, so the stored gains are the ones
+scored.
 
 Reproduce the stored defaults with ``hoist-twin tune`` (controllers/tuned_gains.json).
 
@@ -181,10 +182,25 @@ class Objective:
         return head
 
 
-def healthy_indicator_level(gains: AfodstGains, p: PlantParams) -> float:
-    """Mean fault indicator of a condition-1 run (after the first 2 s), rad/s."""
+INDICATOR_QUANTILE = 0.999       # of a healthy EMA's |f_hat_2|: the friction dead band
+MEDIUM_FAULT_FRACTION = 0.1      # a 'medium' fault: an excess of 10 % of the band, held for tau
+
+
+def calibrated_indicator(gains: AfodstGains, p: PlantParams) -> AfodstGains:
+    """``gains`` with the fault indicator calibrated on a condition-1 run (tuning seed, after
+    the first 2 s; no fault information): the dead band is the INDICATOR_QUANTILE of both
+    EMAs' |f_hat_2| (the drivetrain friction bound, see controllers/observer.py) and the
+    allocation's 'medium' level is MEDIUM_FAULT_FRACTION of the band integrated over the
+    indicator time. Both were fixed before tuning and are not tuned (condition 1 has no fault
+    to tune them on)."""
+    tau = gains.observer.indicator_time_s
+    if not tau > 0:
+        raise ValueError("the calibrated indicator needs indicator_time_s > 0")
     r = simulate(p, build("afodst", p, gains), [], 12.0, TUNING_SEED)
-    return float(np.nanmean(r.telemetry["fault_indicator"][2000:]))
+    band = float(np.quantile(np.abs(r.telemetry["fault_estimate"][2000:]), INDICATOR_QUANTILE))
+    observer = dataclasses.replace(gains.observer, indicator_deadband=band)
+    return dataclasses.replace(gains, observer=observer,
+                               indicator_ref=MEDIUM_FAULT_FRACTION * tau * band)
 
 
 def _with_point(base: Any, point: dict[str, float]) -> Any:
@@ -285,9 +301,9 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
     base = base_gains(name)
     result: dict[str, Any] = {}
     if name == "afodst":
-        ref = healthy_indicator_level(base, PRESETS[spec.preset])
-        base = dataclasses.replace(base, indicator_ref=ref)
-        result["indicator_ref"] = ref
+        base = calibrated_indicator(base, PRESETS[spec.preset])
+        result["indicator_deadband"] = base.observer.indicator_deadband
+        result["indicator_ref"] = base.indicator_ref
     start = _evaluate((name, base, {}, spec))
     if method == "de":
         point, score, evaluations = tune_de(name, base, budget, spec, executor, progress)

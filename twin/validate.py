@@ -14,11 +14,17 @@ c. drum hoisting ramp with the brakes on (``none``): both rope tensions;
 d. closed loop, ``afodst`` (hand-design gains) on condition 2 without drivetrain friction
    (SPEC's dynamics): the tension difference;
 e. the lowest natural frequencies, drum held and brakes on: ``twin.modes`` (MJCF linearized
-   with mjd_transitionFD) against the eigenvalues of the ODE's linearization.
+   with mjd_transitionFD) against the eigenvalues of the ODE's linearization;
+f. (when the preset has drivetrain friction) open-loop stick-slip: a sine current peaking just
+   above breakaway on the left EMA, drum at rest: the tension difference. This is the regime
+   the friction closed loop lives in (currents held at breakaway between slips), compared
+   trace by trace, where the closed loop itself is chaotic.
 Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
-braked rotors carry it no load anyway). With friction the closed loop is stick-slip dominated
-and the two friction models (MuJoCo's constraint, the ODE's smoothed Coulomb law) differ by
-~30 % in mean rms over seeds: not validated here.
+braked rotors carry it no load anyway). The closed loop with friction (tuned AFODST, condition
+2) is stick-slip dominated: one run's rms moves by ~25 % from seed to seed and the two plants'
+runs are uncorrelated, so only means over many seeds compare (64 seeds: MJCF 0.366 N, ODE
+0.401 N with the ODE's former v_eps, 10x the present one; a 4-seed mean is off by 30 % one
+time in seven). Not a case here: it takes ~12 s per ODE run.
 """
 
 from __future__ import annotations
@@ -46,6 +52,9 @@ STEP_DURATION_S = 1.0
 STEP_TENSION_RISE = 0.05        # the current step raises the left tension by ~5 % at rest
 RUN_S = 12.0                    # the paper's run length
 MODES_COMPARED = 8
+STICK_SLIP_OVERDRIVE = 1.02     # case f: the sine's peak torque over the breakaway torque
+STICK_SLIP_HZ = 1.0
+STICK_SLIP_S = 2.1              # two slips each way
 
 
 class CurrentStep:
@@ -70,6 +79,25 @@ class CurrentStep:
         u = self.hold.copy()
         if t >= self.at_s - 1e-12:
             u[0] += self.step_a
+        return u
+
+
+class SineCurrent(CurrentStep):
+    """Open-loop friction test input: hold the currents measured at t = 0, then add
+    ``amp_a sin(2 pi hz (t - at_s))`` on the left EMA from ``at_s``. Rotors free."""
+
+    name = "sine-current"
+
+    def __init__(self, amp_a: float, hz: float, at_s: float = STEP_AT_S):
+        self.hz = hz
+        super().__init__(amp_a, at_s)
+
+    def step(self, t: float, y: Measurements) -> np.ndarray:
+        if self.hold is None:
+            self.hold = y.current_a.copy()
+        u = self.hold.copy()
+        if t >= self.at_s - 1e-12:
+            u[0] += self.step_a * math.sin(2 * math.pi * self.hz * (t - self.at_s))
         return u
 
 
@@ -166,10 +194,10 @@ def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]
 
     Why not the tuned gains with the preset's friction: the tuned gains need the friction to
     be stable (without it, rms ~72 N on both plants), and with it the closed loop is
-    stick-slip dominated and sensitive: one 12 s run's rms moves by ~15 % under a last-bit
-    change, and over seeds 0-3 the two plants' mean rms differ by ~30 % (ODE 0.436 N, MJCF
-    0.30-0.33 N): MuJoCo's friction constraint and the ODE's smoothed Coulomb law are two
-    different friction models, which this case does not validate (see the issue notes)."""
+    stick-slip dominated and chaotic: one 12 s run's rms moves by ~15 % under a last-bit
+    change and by ~25 % (sd) from seed to seed, uncorrelated between the plants, so a trace
+    comparison means nothing there and a mean over seeds needs tens of seeds (~12 s per ODE
+    run); see the module doc. The friction mechanism is validated open loop instead (case f)."""
     from controllers import AfodstControl
     from twin.rollout import design_model
 
@@ -214,10 +242,30 @@ def case_modes(p: PlantParams) -> dict[str, Any]:
                  mujoco_hz=f_mj[:k].tolist(), ode_hz=f_od[:k].tolist())
 
 
+def case_stick_slip(p: PlantParams) -> dict[str, Any]:
+    """Drivetrain friction on, drum at rest: the left EMA's current swings sinusoidally to
+    ``STICK_SLIP_OVERDRIVE`` times the breakaway current and back, so the rotor sticks, slips
+    when the torque just exceeds F and sticks again while the torque stays near F. The result
+    there hangs on how each model holds a nearly broken-away rotor: the ODE's tanh law creeps
+    at v_eps atanh(torque/F); MuJoCo's friction constraint is a time-stepping Coulomb law."""
+    p = p.replace(hoist_distance_m=0.0)
+    amp = STICK_SLIP_OVERDRIVE * p.drivetrain_friction_n_m / p.torque_constant_n_m_a
+    mj, od = _both(p, lambda: SineCurrent(amp, STICK_SLIP_HZ), [], STICK_SLIP_S)
+    return _case("f. open-loop stick-slip at breakaway (left EMA), friction on",
+                 f"tension difference F_cn(1) - F_cn(2) under a {amp:.3g} A, "
+                 f"{STICK_SLIP_HZ:g} Hz sine current ({STICK_SLIP_OVERDRIVE:g} x breakaway), "
+                 "NRMSE over the ODE trace's range", nrmse(_diff(mj), _diff(od)), 0.02,
+                 "2 %: MuJoCo's step error at the slip-stick transitions and the ODE's "
+                 "friction regularization (each ~0.5 % on the lab rig); the ODE's former "
+                 "v_eps, 10x larger, let the rotor creep on after each slip: 5 %",
+                 amplitude_a=amp, ode_range_n=float(np.ptp(_diff(od))),
+                 mujoco_rms_n=mj.metrics()["rms_n"], ode_rms_n=od.metrics()["rms_n"])
+
+
 def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = print,
                    friction_case: bool = True) -> dict[str, Any]:
     """All cases on ``preset_name`` with one rope segment; prints a table as it goes.
-    (``friction_case`` is kept for callers; the closed-loop case now always has friction.)"""
+    ``friction_case``: add case f (when the preset has drivetrain friction)."""
     p = preset(preset_name).replace(rope_segments=1)
     print_fn(f"MJCF vs ODE, preset {preset_name}, one rope segment per span "
              "(reference: the ODE)")
@@ -226,6 +274,8 @@ def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = p
     steps: list[Callable[[], list[dict[str, Any]] | dict[str, Any]]] = [
         lambda: case_static(p), lambda: case_current_step(p), lambda: case_hoisting(p),
         lambda: case_closed_loop(p, preset_name=preset_name), lambda: case_modes(p)]
+    if friction_case and getattr(p, "drivetrain_friction_n_m", 0.0) > 0:
+        steps.append(lambda: case_stick_slip(p))
     for run in steps:
         t0 = time.perf_counter()
         got = run()
