@@ -227,6 +227,24 @@ def test_drivetrain_friction_is_coulomb(lab):
         ode.OdePlant(p, method="expm")
 
 
+@pytest.mark.skipif(not HAS_DRIVETRAIN_FRICTION, reason="no drivetrain friction parameter")
+def test_friction_regularization_holds_at_breakaway(lab):
+    """Where a friction closed loop sits, torque hovering at breakaway, the tanh law creeps at
+    v_eps atanh(torque/F). Against the MJCF at dt/8 (a time-stepping Coulomb law, converged:
+    0.15 % from dt/4) the ODE's stick-slip trace of validate case f must agree: 0.45 % with
+    FRICTION_SMOOTHING = 1e-6, 5 % with the former 1e-5 (the rotor crept on after each slip).
+    (A further ten times smaller v_eps falls below the rotor-speed atol and is not a reference.)"""
+    from twin.validate import STICK_SLIP_HZ, STICK_SLIP_OVERDRIVE, STICK_SLIP_S, SineCurrent
+
+    p = lab.replace(rope_segments=1, hoist_distance_m=0.0)
+    amp = STICK_SLIP_OVERDRIVE * p.drivetrain_friction_n_m / p.torque_constant_n_m_a
+    od = ode.simulate_ode(p, SineCurrent(amp, STICK_SLIP_HZ), [], STICK_SLIP_S)
+    fine = simulate(p.replace(timestep_s=p.control_period_s / 40),
+                    SineCurrent(amp, STICK_SLIP_HZ), [], STICK_SLIP_S)
+    assert np.ptp(tension_diff(fine)) > 0.1                       # it stuck and slipped
+    assert nrmse(tension_diff(od), tension_diff(fine)) < 0.015
+
+
 @pytest.mark.parametrize("controller", ["none", "pid"])
 def test_ode_run_agrees_with_mujoco_twin(lab, controller):
     """12 s lab runs from the same seed on both plants (frictionless drivetrain, pinned

@@ -69,3 +69,29 @@ def test_current_step_controller_holds_then_steps():
     y.current_a[:] = [5.0, 5.0]                       # later readings do not move the hold
     np.testing.assert_allclose(c.step(0.099, y), [0.002, 0.003])
     np.testing.assert_allclose(c.step(0.1, y), [0.012, 0.003])
+
+
+@pytest.mark.parametrize("preset", ["lab", "deep-shaft"])
+def test_stick_slip_case_compares_the_friction_models_at_breakaway(preset):
+    """Case f (drivetrain friction on, open loop): the rotor sticks, slips just above
+    breakaway and sticks again, on both plants alike. With the ODE's former friction
+    regularization the rotor crept on after each slip: NRMSE 4.4 % (lab), 28 % (deep shaft,
+    where v_eps tied to the cruise speed was 0.28 rad/s at the rotor)."""
+    p = PRESETS[preset].replace(rope_segments=1)
+    c = validate.case_stick_slip(p)
+    assert c["name"].startswith("f.") and c["tolerance"] == 0.02
+    assert c["passed"] and c["nrmse"] <= c["tolerance"], c
+    assert c["mujoco_rms_n"] == pytest.approx(c["ode_rms_n"], rel=0.03)
+    assert c["ode_range_n"] > 0.1          # it slipped: stuck throughout, the range is ~0.01 N
+
+
+def test_sine_current_controller_holds_then_swings():
+    from controllers.base import Measurements
+
+    c = validate.SineCurrent(0.05, 1.0, at_s=0.1)
+    y = Measurements.zeros()
+    y.current_a[:] = [0.002, 0.003]
+    np.testing.assert_allclose(c.step(0.0, y), [0.002, 0.003])
+    y.current_a[:] = [5.0, 5.0]
+    np.testing.assert_allclose(c.step(0.35, y), [0.052, 0.003])
+    np.testing.assert_allclose(c.step(0.85, y), [-0.048, 0.003])

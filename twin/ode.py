@@ -37,15 +37,19 @@ instants and held in between (the d(M)/dt terms are neglected, as in the MJCF an
 
 Coulomb friction (guide friction ``guide_friction_n`` on the skip, drivetrain friction
 ``drivetrain_friction_n_m`` on the rotors when the parameter set has it) is the smooth law
-``F tanh(v / v_eps)`` with ``v_eps = 1e-6 hoist_speed_m_s`` at the skip, and the same speed at
-the nut for the rotors (``v_eps / (z_bc z_gb)``, 1.26e-3 rad/s on the lab rig): an ideal Coulomb
-law to within the regularization. Below breakaway a rotor creeps at v_eps atanh(torque/F), which
-grows without bound as the torque nears F, and that is where a closed loop with friction sits
-(the controllers hold the current at breakaway between slips). So v_eps is set in that regime,
-by validate case f (a sine current peaking 2 % above breakaway on the left EMA, drum at rest):
-the tension-difference NRMSE against a ten times smaller v_eps is 6 % at 1e-5 (the rotor creeps
-on after each slip; the MJCF, at dt 0.2 ms, differs by 5.4 %) and 0.7 % at 1e-6 (MJCF: 0.8 %;
-the MJCF at dt/8 is within 0.4 % of it). The wall time does not change. MuJoCo's ``frictionloss``
+``F tanh(v / v_eps)``: an ideal Coulomb law to within the regularization. At the skip
+``v_eps = 1e-6 hoist_speed_m_s``. At the rotors ``v_eps = F / (ROTOR_FRICTION_RATE J_hs)``, so
+the law arrests a rotor at the same rate, 2e6 1/s, on every preset (1.25e-3 rad/s on the lab
+rig, 2e-5 rad/s on the deep shaft), and the rotor-speed atol is held at v_eps/10 or below.
+Below breakaway a rotor creeps at v_eps atanh(torque/F), which grows without bound as the
+torque nears F, and that is where a closed loop with friction sits (the controllers hold the
+current at breakaway between slips). So v_eps is set in that regime, by validate case f (a sine
+current peaking 2 % above breakaway on the left EMA, drum at rest), against the MJCF at dt/16
+(converged): lab NRMSE 5 % with the former v_eps (1e-5 of the cruise speed at the nut, 10x
+larger; the rotor crept on after each slip), 0.5 % now; deep shaft 28 % with the former rule
+(v_eps tied to the 18 m/s cruise speed, 0.28 rad/s at the rotor), 2.2 % at 1/1000 of it
+without the atol bound (v_eps then far below the rotor-speed atol), 0.12 % now. MuJoCo's
+``frictionloss``
 is a soft constraint, not this law: with its default solref/solimp a light rotor below
 breakaway creeps like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m
 applied: 1.29 rad/s). A braked rotor's friction is left out (see
@@ -111,7 +115,9 @@ from twin.rollout import BLOWUP_FACTOR, FRAME_EVERY, Rollout, empty_rollout
 METHODS = ("expm", "Radau", "BDF", "LSODA")
 RTOL = 1e-8
 ATOL_FRACTION = 1e-6          # of the static tension-link stretch, per coordinate
-FRICTION_SMOOTHING = 1e-6     # v_eps / (cruise speed) for the tanh Coulomb laws
+FRICTION_SMOOTHING = 1e-6     # v_eps / (cruise speed) for the guides' tanh Coulomb law
+ROTOR_FRICTION_RATE = 2e6     # 1/s: F / (v_eps J_hs) of the rotors' tanh law (see above)
+FRICTION_ATOL_DIVISOR = 10.0  # rotor-speed atol <= v_eps / this
 
 Linear = dict[str, float]     # a linear form: coordinate name -> coefficient
 _BLAS_THREADS = (("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
@@ -409,7 +415,7 @@ class OdePlant:
                                  FRICTION_SMOOTHING * p.hoist_speed_m_s, None))
         drivetrain = getattr(p, "drivetrain_friction_n_m", 0.0)
         if drivetrain > 0:
-            eps = FRICTION_SMOOTHING * p.hoist_speed_m_s / p.transmission_m_rad
+            eps = drivetrain / (ROTOR_FRICTION_RATE * p.motor_inertia_kg_m2)
             self.coulomb += [(r, drivetrain, eps, i) for i, r in enumerate(mo.rotor)]
         if method != "auto" and method not in METHODS:
             raise BadInput("method", f"must be one of auto, {', '.join(METHODS)} "
@@ -622,8 +628,12 @@ class OdePlant:
             scale[mo.rotor[i]] = p.transmission_m_rad
         scale[mo.roll] = p.rope_spacing_m / 2
         atol_q = u0 / scale
-        return np.concatenate([atol_q, atol_q / p.control_period_s,
+        atol = np.concatenate([atol_q, atol_q / p.control_period_s,
                                np.full(2, 1e-9 * p.current_limit_a)])
+        for j, _, eps, side in self.coulomb:      # resolve the friction law's switching speed
+            if side is not None:
+                atol[n + j] = min(atol[n + j], eps / FRICTION_ATOL_DIVISOR)
+        return atol
 
     def active_friction(self) -> list[tuple[int, float, float, int | None]]:
         """The Coulomb terms acting over this interval: a braked rotor's drivetrain friction

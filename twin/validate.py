@@ -256,8 +256,9 @@ def case_stick_slip(p: PlantParams) -> dict[str, Any]:
                  f"{STICK_SLIP_HZ:g} Hz sine current ({STICK_SLIP_OVERDRIVE:g} x breakaway), "
                  "NRMSE over the ODE trace's range", nrmse(_diff(mj), _diff(od)), 0.02,
                  "2 %: MuJoCo's step error at the slip-stick transitions and the ODE's "
-                 "friction regularization (each ~0.5 % on the lab rig); the ODE's former "
-                 "v_eps, 10x larger, let the rotor creep on after each slip: 5 %",
+                 "friction regularization (lab 0.6 %, deep shaft 1.2 %; against the MJCF at "
+                 "dt/16 0.5 % and 0.12 %); the ODE's former v_eps let the rotor creep on "
+                 "after each slip: lab 4.4 %, deep shaft 28 %",
                  amplitude_a=amp, ode_range_n=float(np.ptp(_diff(od))),
                  mujoco_rms_n=mj.metrics()["rms_n"], ode_rms_n=od.metrics()["rms_n"])
 
