@@ -138,15 +138,21 @@ def test_an_interrupted_campaign_keeps_its_finished_rows(tmp_path):
     assert len(rest.calls) == 3
 
 
-def test_cli_resume_reuses_the_csv(tmp_path, monkeypatch, capsys):
-    calls = []
+def _cli_inline(monkeypatch, keep):
+    """Make the CLI run cases in-process with FakeRunner; returns the list of keep(task)."""
+    seen = []
 
     def runner(task):
-        calls.append(task[1])
+        seen.append(keep(task))
         return FakeRunner()(task)
 
     monkeypatch.setattr(campaign, "run_case", runner)
     monkeypatch.setattr(campaign, "make_executor", lambda scheduler, workers: Inline())
+    return seen
+
+
+def test_cli_resume_reuses_the_csv(tmp_path, monkeypatch, capsys):
+    calls = _cli_inline(monkeypatch, lambda task: task[1])
     csv_path = tmp_path / "c.csv"
     argv = ["campaign", "--controllers", "pid", "--kinds", "efficiency", "--sides", "left",
             "--magnitudes", "0.2,0.4,0.6", "--onsets", "0.5", "--duration", "2", "--window",
@@ -285,14 +291,7 @@ def test_summary_counts_diverged_and_out_of_band_cases():
 
 
 def test_cli_gains_file_reaches_every_case(tmp_path, monkeypatch):
-    seen = []
-
-    def runner(task):
-        seen.append(task[2])
-        return FakeRunner()(task)
-
-    monkeypatch.setattr(campaign, "run_case", runner)
-    monkeypatch.setattr(campaign, "make_executor", lambda scheduler, workers: Inline())
+    seen = _cli_inline(monkeypatch, lambda task: task[2])
     gains = dataclasses.replace(PidGains(), kp_tension=1.25)
     path = tmp_path / "g.json"
     path.write_text(json.dumps({"controllers": {"pid": {"gains": dataclasses.asdict(gains)}}}))
