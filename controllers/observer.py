@@ -21,15 +21,17 @@ its magnitude is integrated with a forgetting time (``indicator_time_s``): a pur
 integral never forgets a cleared fault and cancels over the sinusoidal f_af1.
 ``indicator_time_s = 0`` gives the paper's pure integral.
 
-Friction dead band (``indicator_deadband``, rad/s^2; 0 = off): only the part of |f_hat_2|
-above it is integrated. A healthy EMA's residual is bounded by its Coulomb drag: slipping it is
+Friction dead band (``indicator_deadband``, rad/s^2; 0 = off): only the part of |f_hat_2| above
+it is integrated. A healthy EMA's residual is bounded by its Coulomb drag: slipping it is
 F_c/J_hs, stuck it is the net applied torque, which stays below F_c/J_hs or the rotor breaks
 away. On the lab twin |f_hat_2| of a healthy EMA piles up at that bound (0.1 N m / 4e-5 kg m^2
-= 2500 rad/s^2; 99.9 % quantile 2506), and a dead EMA looks exactly like a healthy one in
-stick until its command exceeds the bound, after which only the dead one's residual grows. So
-a residual inside the bound is no evidence of a fault, and without the band stick-slip set
-both indicators (~560-820 healthy, the dead EMA adding ~50-140) and moved mu either way. The
-band is calibrated on a no-fault run (twin/tuning.py) and needs no friction model.
+= 2500 rad/s^2; 99.9 % quantile 2502 with the hand design), and a dead EMA looks exactly like a
+healthy one in stick until its command exceeds the bound, after which only the dead one's
+residual grows. So a residual inside the bound is no evidence of a fault, and without the band
+stick-slip set both indicators (~560-820 healthy, the dead EMA adding ~50-140) and moved mu
+either way. The band is calibrated on a no-fault run (twin/tuning.py) and needs no friction
+model. It applies to the leaky |f_hat| indicator only (``indicator_time_s > 0``), not to the
+paper's signed integral.
 
 Discretization at the 1 kHz sample: the motor model z' = A z + h u + G is propagated exactly
 for inputs held over the sample (closed-form ZOH of A), so a healthy, exactly modelled EMA shows

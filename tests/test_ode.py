@@ -230,10 +230,10 @@ def test_drivetrain_friction_is_coulomb(lab):
 @pytest.mark.skipif(not HAS_DRIVETRAIN_FRICTION, reason="no drivetrain friction parameter")
 def test_friction_regularization_holds_at_breakaway(lab):
     """Where a friction closed loop sits, torque hovering at breakaway, the tanh law creeps at
-    v_eps atanh(torque/F). Against the MJCF at dt/8 (a time-stepping Coulomb law, converged:
-    0.15 % from dt/4) the ODE's stick-slip trace of validate case f must agree: 0.45 % with
-    FRICTION_SMOOTHING = 1e-6, 5 % with the former 1e-5 (the rotor crept on after each slip).
-    (A further ten times smaller v_eps falls below the rotor-speed atol and is not a reference.)"""
+    v_eps atanh(torque/F). Against the MJCF at dt/40 (a time-stepping Coulomb law, converged)
+    the ODE's stick-slip trace of validate case f must agree: ~0.5 % with the rotor's v_eps =
+    F / (ROTOR_FRICTION_RATE J_hs) and its speed atol below v_eps/10, 5 % with the former
+    v_eps (1e-5 of the cruise speed at the nut: the rotor crept on after each slip)."""
     from twin.validate import STICK_SLIP_HZ, STICK_SLIP_OVERDRIVE, STICK_SLIP_S, SineCurrent
 
     p = lab.replace(rope_segments=1, hoist_distance_m=0.0)

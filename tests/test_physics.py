@@ -193,3 +193,30 @@ def test_divergence_stops_with_time_and_quantity(lab, monkeypatch):
     assert 0 < err.value.time_s < 5.0
     import gc
     assert gc.isenabled()                  # the rollout paused the collector; it is back on
+
+
+class _ShapeShifter:
+    """A controller whose telemetry value changes shape after 5 samples and which may fail."""
+
+    name, brakes_on = "shape-shifter", False
+    telemetry_keys = {"x": 2}
+
+    def __init__(self, fail_at=None):
+        self.fail_at, self.k, self.telemetry = fail_at, 0, {}
+
+    def reset(self):
+        self.k = 0
+
+    def step(self, t, y):
+        if self.k == self.fail_at:
+            raise RuntimeError("controller failed")
+        self.telemetry["x"] = (1.0, 2.0) if self.k < 5 else 3.0
+        self.k += 1
+        return np.zeros(2)
+
+
+def test_a_failed_run_raises_its_own_error_not_a_telemetry_one(lab):
+    with pytest.raises(RuntimeError, match="controller failed"):
+        simulate(lab, _ShapeShifter(fail_at=20), [], 0.1)
+    with pytest.raises(ValueError, match="telemetry 'x'"):        # a run that completes
+        simulate(lab, _ShapeShifter(), [], 0.1)

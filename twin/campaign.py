@@ -515,7 +515,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     ca.add_argument("--seed", type=int, default=0, metavar="N",
                     help="campaign seed; each case's seed derives from it and the case")
     ca.add_argument("--gains", metavar="FILE.json",
-                    help="controller gains (tune --output), for every listed controller")
+                    help="controller gains (tune --output), for every listed controller; "
+                         "used as given (not scaled to a preset other than lab)")
     ca.add_argument("--workers", type=int, default=2, metavar="N",
                     help="local worker processes, or LocalCluster workers (default 2)")
     ca.add_argument("--scheduler", metavar="tcp://HOST:PORT",

@@ -273,10 +273,14 @@ def cmd_tune(args: argparse.Namespace) -> int:
     scenarios = (tuning.ROBUST_SCENARIOS if args.robust else ()) + (
         tuning.scenarios_from_files(args.scenarios, args.preset) if args.scenarios else ())
     spec = tuning.Objective(args.preset, scenarios, args.objective)
-    if spec != tuning.Objective(args.preset) and not (args.output or args.dry_run):
+    from pathlib import Path
+
+    from controllers.tuned import GAINS_FILE
+    defaults = not args.output or Path(args.output).resolve() == GAINS_FILE.resolve()
+    if spec != tuning.Objective(args.preset) and defaults and not args.dry_run:
         raise BadInput("--output", "fault scenarios or another objective: give --output FILE "
-                                   "(the stored defaults are tuned on condition 1 only, the "
-                                   "fair comparison of table2)")
+                                   "other than the stored defaults (tuned on condition 1 "
+                                   "only, the fair comparison of table2)")
     unit = " N" if args.objective == "rms" else ""
     results = {}
     for name in names:
@@ -290,7 +294,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
               f"{res['start_objective_rms_n']:.4f}) with {res['tuned']} "
               f"({res['evaluations']} evaluations{kept})")
     if not args.dry_run:
-        from pathlib import Path
         command = (f"hoist-twin tune --controller {args.controller} --budget {budget}"
                    + (f" --method {args.method}" if args.method != "sobol" else "")
                    + (" --robust" if args.robust else "")

@@ -36,20 +36,20 @@ first catenary segment's stretch. The vertical rope lengths follow
 instants and held in between (the d(M)/dt terms are neglected, as in the MJCF and the paper).
 
 Coulomb friction (guide friction ``guide_friction_n`` on the skip, drivetrain friction
-``drivetrain_friction_n_m`` on the rotors when the parameter set has it) is the smooth law
-``F tanh(v / v_eps)``: an ideal Coulomb law to within the regularization. At the skip
-``v_eps = 1e-6 hoist_speed_m_s``. At the rotors ``v_eps = F / (ROTOR_FRICTION_RATE J_hs)``, so
-the law arrests a rotor at the same rate, 2e6 1/s, on every preset (1.25e-3 rad/s on the lab
-rig, 2e-5 rad/s on the deep shaft), and the rotor-speed atol is held at v_eps/10 or below.
-Below breakaway a rotor creeps at v_eps atanh(torque/F), which grows without bound as the
-torque nears F, and that is where a closed loop with friction sits (the controllers hold the
-current at breakaway between slips). So v_eps is set in that regime, by validate case f (a sine
-current peaking 2 % above breakaway on the left EMA, drum at rest), against the MJCF at dt/16
+``drivetrain_friction_n_m`` on the rotors when the parameter set has it) is the smooth law ``F
+tanh(v / v_eps)``: an ideal Coulomb law to within the regularization. At the skip ``v_eps =
+1e-6 hoist_speed_m_s``. At the rotors ``v_eps = F / (ROTOR_FRICTION_RATE J_hs)``, so the law
+arrests a rotor at the same rate, 2e6 1/s, on every preset (1.25e-3 rad/s on the lab rig, 2e-5
+rad/s on the deep shaft), and the rotor-speed atol is held at v_eps/10 or below. Below
+breakaway a rotor creeps at v_eps atanh(torque/F), which grows without bound as the torque
+nears F, and that is where a closed loop with friction sits (the controllers hold the current
+at breakaway between slips). So v_eps is set in that regime, by validate case f (a sine current
+peaking 2 % above breakaway on the left EMA, drum at rest), against the MJCF at dt/16
 (converged): lab NRMSE 5 % with the former v_eps (1e-5 of the cruise speed at the nut, 10x
-larger; the rotor crept on after each slip), 0.5 % now; deep shaft 28 % with the former rule
-(v_eps tied to the 18 m/s cruise speed, 0.28 rad/s at the rotor), 2.2 % at 1/1000 of it
-without the atol bound (v_eps then far below the rotor-speed atol), 0.12 % now. MuJoCo's
-``frictionloss``
+larger; the rotor crept on after each slip; 4.4 % against the MJCF at its own step), 0.5 % now;
+deep shaft 28 % with the former rule (v_eps tied to the 18 m/s cruise speed, 0.28 rad/s at the
+rotor), 2.2 % at 1/1000 of it without the atol bound (v_eps then far below the rotor-speed
+atol), 0.12 % now. MuJoCo's ``frictionloss``
 is a soft constraint, not this law: with its default solref/solimp a light rotor below
 breakaway creeps like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m
 applied: 1.29 rad/s). A braked rotor's friction is left out (see
@@ -408,7 +408,8 @@ class OdePlant:
         self.model = mo = OdeModel(p)
         # Coulomb friction F tanh(v / v_eps): (coordinate, F, v_eps, rotor side or None).
         # The drivetrain's (a newer parameter, absent from older parameter sets) switches at
-        # the same speed at the nut as the guides' at the skip.
+        # v_eps = F / (ROTOR_FRICTION_RATE J_hs), the guides' at a fraction of the cruise speed
+        # (module docstring).
         self.coulomb: list[tuple[int, float, float, int | None]] = []
         if p.guide_friction_n > 0:
             self.coulomb.append((mo.skip, p.guide_friction_n,

@@ -229,8 +229,9 @@ class SampledLoop:
         self.k = k + 1
         self.next_t = self.k * self.period - 0.5 * plant.dt
 
-    def finish(self) -> None:
-        """Unpack the raw buffers into the record (also after a failure: what ran)."""
+    def finish(self, strict: bool = True) -> None:
+        """Unpack the raw buffers into the record (also after a failure: what ran; then
+        ``strict=False`` leaves telemetry that cannot be unpacked as NaN instead of raising)."""
         rec, n, raw = self.rec, self.k, self.raw
         rec.samples_done = n
         rec.time_s[:] = np.arange(self.n) * self.period
@@ -245,9 +246,17 @@ class SampledLoop:
         rec.motor_torque_n_m[:n] = (self.plant.p.torque_constant_n_m_a *
                                     self.faults.efficiency[:n] * raw[:n, 6])
         rows = self.telemetry_rows
-        if rows:
-            for j, arr in enumerate(rec.telemetry.values()):
+        for j, (key, arr) in enumerate(rec.telemetry.items()):
+            if not rows:
+                break
+            try:
                 arr[:len(rows)] = np.array([row[j] for row in rows], dtype=float)
+            except ValueError as e:
+                # a value whose shape changed between steps; when the run failed anyway the
+                # telemetry is dropped (NaN) so the original error is the one raised
+                if strict:
+                    raise ValueError(f"telemetry {key!r}: the controller's values do not "
+                                     f"fit a {arr.shape[1:] or 'scalar'} record: {e}") from None
 
     def _corrupt(self, y: Measurements) -> Measurements:
         y = y.copy()
@@ -310,12 +319,16 @@ def simulate(p: PlantParams, controller: Controller, faults: list[Fault], durati
                 mujoco.mj_step(plant.model, plant.data, nstep=steps)
                 done += steps
                 _check_state(plant)
-    except SimulationDiverged as e:
-        e.rollout = rec          # what ran, for a partial recording
+    except BaseException as e:
+        rec.wall_s = time.perf_counter() - t0
+        if isinstance(e, SimulationDiverged):
+            e.rollout = rec      # what ran, for a partial recording
+        loop.finish(strict=False)
         raise
+    else:
+        rec.wall_s = time.perf_counter() - t0     # the stepping; not the unpacking below
+        loop.finish()
     finally:
         if collect:
             gc.enable()
-        rec.wall_s = time.perf_counter() - t0
-        loop.finish()
     return rec

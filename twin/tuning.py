@@ -128,8 +128,9 @@ def scenarios_from_files(paths: list[str], preset: str) -> tuple[FaultScenario, 
         try:
             sc = load(path)
             sc.validate()
-        except BadInput as e:                  # name the file as well as the key
-            raise BadInput(f"{path}: {e.field}", str(e).split(": ", 1)[1]) from None
+        except BadInput as e:                  # name the flag and file as well as the key
+            field = "--scenarios" if e.field == "--scenario" else f"{path}: {e.field}"
+            raise BadInput(field, str(e).split(": ", 1)[1]) from None
         if sc.preset != preset:
             raise BadInput(f"{path}: preset", f"is {sc.preset!r}, but tuning runs on "
                                               f"{preset!r}")
@@ -404,14 +405,16 @@ def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
             "duration_s": hoist_cycle_s(p)}
 
 
+def _finite(x: Any) -> Any:
+    """JSON has no infinity: a failed (out-of-band) objective is stored as null."""
+    return None if isinstance(x, float) and not math.isfinite(x) else x
+
+
 def save_preset_scale(preset: str, results: dict[str, dict], command: str,
                       path: Path = GAINS_FILE) -> None:
     data = json.loads(path.read_text()) if path.exists() else {"controllers": {}}
     table = data.setdefault("presets", {}).setdefault(preset, {})
-    def finite(x: Any) -> Any:           # JSON has no infinity: a failed objective is null
-        return None if isinstance(x, float) and not math.isfinite(x) else x
-
-    table.update({name: {**{k: finite(v) for k, v in res.items()}, "command": command}
+    table.update({name: {**{k: _finite(v) for k, v in res.items()}, "command": command}
                   for name, res in results.items()})
     path.write_text(json.dumps(data, indent=2) + "\n")
     from controllers.tuned import _stored_presets
@@ -428,7 +431,8 @@ def preset_scale(name: str, preset: str, p: PlantParams) -> float:
 def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> None:
     """Store tuned gains (merged with those of other controllers already in ``path``), each
     with the command that produced it. ``run --gains FILE`` reads the same format."""
-    results = {name: {**res, "command": command} for name, res in results.items()}
+    results = {name: {**{k: _finite(v) for k, v in res.items()}, "command": command}
+               for name, res in results.items()}
     data = {"method": __doc__.split("\n\n")[1].replace("\n", " "),
             "tuning_seed": TUNING_SEED, "controllers": results}
     if path.exists():
