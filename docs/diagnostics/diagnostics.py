@@ -1,0 +1,115 @@
+"""Diagnostics behind the README's findings (measurements, not designs; stored gains throughout):
+`python docs/diagnostics/diagnostics.py NAME`, NAME one of
+
+* ``feedforward``: AFODST with its step-1 carriage-velocity feedforward as the paper has it,
+  removed, or low-passed; conditions 1 and 4, seeds 0-3 (README, Table 2);
+* ``speed-integral``: AFODST's speed-loop RBF term without leak and learning 100-10 000x faster
+  (integral-like action); condition 1, seeds 0-2 (README, Table 2);
+* ``creep``: the MuJoCo closed loop (AFODST, condition 2) with the rotor friction constraint's
+  impedance raised so that a rotor below breakaway creeps 10x and 100x less; 32 seeds
+  (README, validation);
+* ``friction-level``: the same closed loop at 0.095 / 0.1 / 0.105 N m drivetrain friction;
+  32 seeds (README, validation).
+
+Each runs its rollouts on two worker processes and prints one line per variant."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from controllers import AfodstControl, dsc
+from twin.faults import condition_faults
+from twin.params import PRESETS
+from twin.plant import MujocoPlant
+from twin.rollout import design_model, make_controller, simulate
+
+LAB = PRESETS["lab"]
+_VIRTUAL_SPEEDS = dsc.DynamicSurface.virtual_speeds
+_FROM_PARAMS = MujocoPlant.from_params.__func__
+
+
+def _afodst(cond: int, seed: int, gains=None, plant=LAB):
+    c = AfodstControl(design_model(LAB), gains) if gains else make_controller("afodst", LAB)
+    return simulate(plant, c, condition_faults(cond, 12.0), 12.0, seed)
+
+
+def _feedforward(args: tuple[str, int, int]) -> tuple:
+    variant, cond, seed = args
+    dsc.DynamicSurface.virtual_speeds = _VIRTUAL_SPEEDS      # workers are reused: reset first
+    if variant == "removed":
+        dsc.DynamicSurface.virtual_speeds = lambda self, d_f, v, mu: _VIRTUAL_SPEEDS(
+            self, d_f, 0 * v, mu)
+    elif variant == "low-passed":
+        kept: dict[int, np.ndarray] = {}
+
+        def low_passed(self, d_f, v, mu):
+            f = kept.setdefault(id(self), v.copy())
+            f += 0.2 * (v - f)                     # ~4.5 ms first-order filter at 1 kHz
+            return _VIRTUAL_SPEEDS(self, d_f, f, mu)
+        dsc.DynamicSurface.virtual_speeds = low_passed
+    m = _afodst(cond, seed).metrics()
+    return (variant, cond), (m["rms_n"], m["max_ratio"])
+
+
+def _speed_integral(args: tuple[float, float, int]) -> tuple:
+    varpi2, rho2, seed = args
+    g = make_controller("afodst", LAB).g
+    g = dataclasses.replace(g, dsc=dataclasses.replace(g.dsc, varpi2=varpi2, rho2=rho2))
+    r = _afodst(1, seed, g)
+    e2 = np.abs(r.telemetry["speed_tracking_error"][2000:]).max(axis=1)
+    m = r.metrics()
+    return (varpi2, rho2), (m["rms_n"], m["max_ratio"], float(np.median(e2)))
+
+
+def _creep(args: tuple) -> tuple:
+    impedance, seed = args
+
+    def stiffer(cls, p, opts=None):
+        from twin.mjcf import FREE
+        plant = _FROM_PARAMS(cls, p, FREE if opts is None else opts)
+        if impedance:
+            for dof in plant.rotor_dof:
+                plant.model.dof_solimp[dof, :2] = impedance
+        return plant
+    MujocoPlant.from_params = classmethod(stiffer)
+    return impedance, (_afodst(2, seed).metrics()["rms_n"],)
+
+
+def _friction_level(args: tuple[float, int]) -> tuple:
+    friction, seed = args
+    r = _afodst(2, seed, plant=LAB.replace(drivetrain_friction_n_m=friction))
+    return friction, (r.metrics()["rms_n"],)
+
+
+RUNS = {
+    "feedforward": (_feedforward, [(v, c, s) for v in ("paper", "removed", "low-passed")
+                                   for c in (1, 4) for s in range(4)]),
+    "speed-integral": (_speed_integral, [(w, r, s) for w, r in ((0.5, 0.1), (50.0, 0.0),
+                                                                (500.0, 0.0), (5000.0, 0.0))
+                                         for s in range(3)]),
+    "creep": (_creep, [(i, s) for i in (None, (0.999, 0.9999), (0.9999, 0.99999))
+                       for s in range(32)]),
+    "friction-level": (_friction_level, [(f, s) for f in (0.095, 0.1, 0.105) for s in range(32)]),
+}
+
+
+def main(name: str) -> None:
+    fn, jobs = RUNS[name]
+    results: dict = {}
+    with ProcessPoolExecutor(2) as ex:          # each job sets its own patch in its worker
+        for key, values in ex.map(fn, jobs):
+            results.setdefault(key, []).append(values)
+    for key, rows in results.items():
+        v = np.array(rows)
+        se = v[:, 0].std(ddof=1) / np.sqrt(len(v))
+        extra = "".join(f"  col{j} mean {v[:, j].mean():.4g} max {v[:, j].max():.4g}"
+                        for j in range(1, v.shape[1]))
+        print(f"{name} {key}: rms mean {v[:, 0].mean():.4f} N (se {se:.4f}, n {len(v)}){extra}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "feedforward")
