@@ -20,11 +20,11 @@ f. (when the preset has drivetrain friction) open-loop stick-slip: a sine curren
    the friction closed loop lives in (currents held at breakaway between slips), compared
    trace by trace, where the closed loop itself is chaotic.
 Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
-braked rotors carry it no load anyway). The closed loop with friction (tuned AFODST, condition
-2) is stick-slip dominated: one run's rms moves by ~25 % from seed to seed and the two plants'
-runs are uncorrelated, so only means over many seeds compare (64 seeds: MJCF 0.366 N, ODE
-0.401 N with the ODE's former v_eps, 10x the present one; a 4-seed mean is off by 30 % one
-time in seven). Not a case here: it takes ~12 s per ODE run.
+braked rotors carry it no load anyway). The closed loop with friction is not a case here (an
+ODE run takes ~10 s, and tens of seeds are needed): with friction PID agrees run by run
+(~0.1 %), but tuned AFODST is chaotic, its runs uncorrelated between the plants, and its
+24-seed means differ by ~10 % (0.232 against 0.257 N); without its carriage-velocity
+feedforward AFODST agrees again (README; docs/diagnostics/diagnostics.py plants).
 """
 
 from __future__ import annotations
@@ -193,11 +193,10 @@ def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]
     hand-design gains, compared trace by trace.
 
     Why not the tuned gains with the preset's friction: the tuned gains need the friction to
-    be stable (without it, rms ~72 N on both plants), and with it the closed loop is
-    stick-slip dominated and chaotic: one 12 s run's rms moves by ~15 % under a last-bit
-    change and by ~25 % (sd) from seed to seed, uncorrelated between the plants, so a trace
-    comparison means nothing there and a mean over seeds needs tens of seeds (~12 s per ODE
-    run); see the module doc. The friction mechanism is validated open loop instead (case f)."""
+    be stable (without it, rms ~72 N on both plants), and with it the tuned AFODST loop is
+    chaotic: its runs are uncorrelated between the plants, so a trace comparison means
+    nothing there and a mean over seeds needs tens of seeds (~10 s per ODE run); see the
+    module doc. The friction mechanism is validated open loop instead (case f)."""
     from controllers import AfodstControl
     from twin.rollout import design_model
 

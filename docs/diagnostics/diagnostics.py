@@ -9,7 +9,10 @@
   impedance raised so that a rotor below breakaway creeps 10x and 100x less; 32 seeds
   (README, validation);
 * ``friction-level``: the same closed loop at 0.095 / 0.1 / 0.105 N m drivetrain friction;
-  32 seeds (README, validation).
+  32 seeds (README, validation);
+* ``plants``: condition 2 with friction on both plants (MuJoCo, ODE), 24 seeds each, for PID,
+  AFODST and AFODST without its carriage-velocity feedforward (README, validation; the ODE
+  runs take ~10 s each: ~8 min on two workers).
 
 Each runs its rollouts on two worker processes and prints one line per variant."""
 
@@ -22,6 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from controllers import AfodstControl, dsc
+from twin import ode
 from twin.faults import condition_faults
 from twin.params import PRESETS
 from twin.plant import MujocoPlant
@@ -85,6 +89,18 @@ def _friction_level(args: tuple[float, int]) -> tuple:
     return friction, (r.metrics()["rms_n"],)
 
 
+def _plants(args: tuple[str, str, int]) -> tuple:
+    controller, plant, seed = args
+    dsc.DynamicSurface.virtual_speeds = _VIRTUAL_SPEEDS      # workers are reused: reset first
+    if controller == "afodst without feedforward":
+        dsc.DynamicSurface.virtual_speeds = lambda self, d_f, v, mu: _VIRTUAL_SPEEDS(
+            self, d_f, 0 * v, mu)
+    c = make_controller(controller.split()[0], LAB)
+    run = ode.simulate_ode if plant == "ode" else simulate
+    return (controller, plant), (run(LAB, c, condition_faults(2, 12.0), 12.0, seed)
+                                 .metrics()["rms_n"],)
+
+
 RUNS = {
     "feedforward": (_feedforward, [(v, c, s) for v in ("paper", "removed", "low-passed")
                                    for c in (1, 4) for s in range(4)]),
@@ -94,6 +110,8 @@ RUNS = {
     "creep": (_creep, [(i, s) for i in (None, (0.999, 0.9999), (0.9999, 0.99999))
                        for s in range(32)]),
     "friction-level": (_friction_level, [(f, s) for f in (0.095, 0.1, 0.105) for s in range(32)]),
+    "plants": (_plants, [(c, p, s) for c in ("pid", "afodst", "afodst without feedforward")
+                         for p in ("mujoco", "ode") for s in range(24)]),
 }
 
 
