@@ -22,6 +22,7 @@ class AfodstGains:
     indicator_ref: float = 50.0     # rad/s: indicator value that counts as a 'medium' fault
     #                                 (calibrated with the dead band: twin/tuning.py)
     lmi_w: tuple[tuple[float, float], tuple[float, float]] | None = None   # solved W of eq. 15
+    share_weighted_compensation: bool = True   # False: the paper's full -f_hat (see step)
 
     @classmethod
     def from_dict(cls, d: dict) -> AfodstGains:
@@ -68,8 +69,13 @@ class AfodstControl:
         # geometric series u/(1 - z_mulf): fine for partial loss, but for a dead EMA it drives
         # the current to the limit and kicks when torque returns. The compensation is weighted
         # by the EMA's allocation share, min(1, 2 share): full (as the paper) while mu = 0.5,
-        # fading on an EMA the allocation has written off.
-        w1, w2 = min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
+        # fading on an EMA the allocation has written off. Measured cost: where an EMA must
+        # hold a load torque well above its friction (deep shaft, 13 N m against 2 N m) the
+        # fading also starves a merely weakened EMA (README, "Deep shaft at scale").
+        if self.g.share_weighted_compensation:
+            w1, w2 = min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
+        else:
+            w1 = w2 = 1.0
         u = self.dsc.currents(y.motor_speed_rad_s, y.ema_force_n,
                               [-w1 * f_hat[0], -w2 * f_hat[1]])
         tel = self.telemetry

@@ -12,7 +12,11 @@
   32 seeds (README, validation);
 * ``plants``: condition 2 with friction on both plants (MuJoCo, ODE), 24 seeds each, for PID,
   AFODST and AFODST without its carriage-velocity feedforward (README, validation; the ODE
-  runs take ~10 s each: ~8 min on two workers).
+  runs take ~10 s each: ~8 min on two workers);
+* ``deep-allocation``: AFODST on the deep-shaft cycle (scenarios/deep_shaft_cycle.toml) with the
+  stored gains, with the fault indicator calibrated on the deep shaft's own no-fault cycle, and
+  with that plus the paper's full fault compensation; and the lab's condition 4 with full
+  compensation, seeds 0-4 (README, deep shaft). Columns: rms, max ratio, max mu.
 
 Each runs its rollouts on two worker processes and prints one line per variant."""
 
@@ -101,6 +105,31 @@ def _plants(args: tuple[str, str, int]) -> tuple:
                                  .metrics()["rms_n"],)
 
 
+def _deep_allocation(args: tuple[str, int]) -> tuple:
+    variant, seed = args
+    if variant == "lab condition 4, full compensation":
+        g = dataclasses.replace(make_controller("afodst", LAB).g,
+                                share_weighted_compensation=False)
+        r = _afodst(4, seed, g)
+    else:
+        from twin.scenario import load
+        sc = load("scenarios/deep_shaft_cycle.toml")
+        p = sc.params()
+        g = make_controller("afodst", p, preset=sc.preset).g
+        if variant != "deep, stored":
+            # calibrate as twin.tuning.calibrated_indicator does, on the preset's own cycle
+            off = dataclasses.replace(g, observer=dataclasses.replace(
+                g.observer, indicator_deadband=1e12))
+            healthy = simulate(p, AfodstControl(design_model(p), off), [], sc.duration, 1)
+            band = float(np.quantile(np.abs(healthy.telemetry["fault_estimate"][2000:]), 0.999))
+            g = dataclasses.replace(g, observer=dataclasses.replace(
+                g.observer, indicator_deadband=band), indicator_ref=0.1 * 0.5 * band,
+                share_weighted_compensation=variant != "deep, calibrated, full compensation")
+        r = simulate(p, AfodstControl(design_model(p), g), sc.fault_list(), sc.duration, sc.seed)
+    m = r.metrics()
+    return variant, (m["rms_n"], m["max_ratio"], float(np.nanmax(r.telemetry["allocation_mu"])))
+
+
 RUNS = {
     "feedforward": (_feedforward, [(v, c, s) for v in ("paper", "removed", "low-passed")
                                    for c in (1, 4) for s in range(4)]),
@@ -110,6 +139,9 @@ RUNS = {
     "creep": (_creep, [(i, s) for i in (None, (0.999, 0.9999), (0.9999, 0.99999))
                        for s in range(32)]),
     "friction-level": (_friction_level, [(f, s) for f in (0.095, 0.1, 0.105) for s in range(32)]),
+    "deep-allocation": (_deep_allocation, [
+        ("deep, stored", 0), ("deep, calibrated", 0), ("deep, calibrated, full compensation", 0),
+        *[("lab condition 4, full compensation", s) for s in range(5)]]),
     "plants": (_plants, [(c, p, s) for c in ("pid", "afodst", "afodst without feedforward")
                          for p in ("mujoco", "ode") for s in range(24)]),
 }
@@ -123,7 +155,7 @@ def main(name: str) -> None:
             results.setdefault(key, []).append(values)
     for key, rows in results.items():
         v = np.array(rows)
-        se = v[:, 0].std(ddof=1) / np.sqrt(len(v))
+        se = v[:, 0].std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else float("nan")
         extra = "".join(f"  col{j} mean {v[:, j].mean():.4g} max {v[:, j].max():.4g}"
                         for j in range(1, v.shape[1]))
         print(f"{name} {key}: rms mean {v[:, 0].mean():.4f} N (se {se:.4f}, n {len(v)}){extra}")
