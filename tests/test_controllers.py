@@ -148,3 +148,19 @@ def test_written_out_rbf_terms_equal_the_rbf_layer_exactly():
         chi2 = math.copysign(abs(e2) ** obs.power + obs.g.theta[1], e2)
         comp2 = sum(p * x for p, x in zip(psi[i][1], r, strict=True))
         assert obs.fault[i][1] == -(obs.g.alpha[1] * e2 + obs.g.delta[1] * chi2 + comp2)
+
+
+def test_full_compensation_option_differs_only_when_the_allocation_moves():
+    import dataclasses as dc
+
+    from controllers import AfodstGains
+
+    rng = np.random.default_rng(2)
+    ys = [Measurements.view(rng.normal(size=(7, 2)) * [[1], [1], [10], [1e-4], [1e-3], [10],
+                                                        [0.1]]) for _ in range(50)]
+    weighted = AfodstControl(MODEL, AfodstGains())
+    full = AfodstControl(MODEL, dc.replace(AfodstGains(), share_weighted_compensation=False))
+    out = [(weighted.step(0.0, y).copy(), full.step(0.0, y).copy(), weighted.mu) for y in ys]
+    same = [np.array_equal(a, b) for a, b, mu in out if mu == 0.5]
+    moved = [not np.array_equal(a, b) for a, b, mu in out if abs(mu - 0.5) > 0.05]
+    assert all(same) and moved and all(moved)
