@@ -45,13 +45,16 @@ def _afodst(cond: int, seed: int, gains=None, plant=LAB):
     return simulate(plant, c, condition_faults(cond, 12.0), 12.0, seed)
 
 
+def _feedforward_off(off: bool) -> None:
+    """Remove (or restore) the step-1 carriage-velocity feedforward in this worker."""
+    dsc.DynamicSurface.virtual_speeds = (lambda self, d_f, v, mu: _VIRTUAL_SPEEDS(
+        self, d_f, 0 * v, mu)) if off else _VIRTUAL_SPEEDS
+
+
 def _feedforward(args: tuple[str, int, int]) -> tuple:
     variant, cond, seed = args
-    dsc.DynamicSurface.virtual_speeds = _VIRTUAL_SPEEDS      # workers are reused: reset first
-    if variant == "removed":
-        dsc.DynamicSurface.virtual_speeds = lambda self, d_f, v, mu: _VIRTUAL_SPEEDS(
-            self, d_f, 0 * v, mu)
-    elif variant == "low-passed":
+    _feedforward_off(variant == "removed")               # workers are reused: always set
+    if variant == "low-passed":
         kept: dict[int, np.ndarray] = {}
 
         def low_passed(self, d_f, v, mu):
@@ -95,10 +98,7 @@ def _friction_level(args: tuple[float, int]) -> tuple:
 
 def _plants(args: tuple[str, str, int]) -> tuple:
     controller, plant, seed = args
-    dsc.DynamicSurface.virtual_speeds = _VIRTUAL_SPEEDS      # workers are reused: reset first
-    if controller == "afodst without feedforward":
-        dsc.DynamicSurface.virtual_speeds = lambda self, d_f, v, mu: _VIRTUAL_SPEEDS(
-            self, d_f, 0 * v, mu)
+    _feedforward_off(controller == "afodst without feedforward")
     c = make_controller(controller.split()[0], LAB)
     run = ode.simulate_ode if plant == "ode" else simulate
     return (controller, plant), (run(LAB, c, condition_faults(2, 12.0), 12.0, seed)
