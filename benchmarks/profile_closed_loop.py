@@ -7,10 +7,7 @@ dispatch into Python, five per 1 kHz sample at dt = 0.2 ms), the controller's st
 rest (the sampled loop's bookkeeping)."""
 
 import sys
-import time
 import timeit
-
-import mujoco
 
 from twin.bench import bare_step_seconds
 from twin.params import PRESETS
@@ -20,8 +17,6 @@ from twin.rollout import make_controller, simulate
 
 def callback_floor_seconds(xml: str, nsteps: int, period_s: float) -> float:
     """Best wall time of ``nsteps`` mj_step calls with a callback that only checks the time."""
-    m = mujoco.MjModel.from_xml_string(xml)
-    d = mujoco.MjData(m)
 
     class Tick:
         next_t = 0.0
@@ -31,17 +26,7 @@ def callback_floor_seconds(xml: str, nsteps: int, period_s: float) -> float:
                 return
             self.next_t += period_s
 
-    best = float("inf")
-    for _ in range(3):
-        mujoco.mj_resetDataKeyframe(m, d, 0)
-        mujoco.set_mjcb_control(Tick())
-        try:
-            t0 = time.perf_counter()
-            mujoco.mj_step(m, d, nstep=nsteps)
-            best = min(best, time.perf_counter() - t0)
-        finally:
-            mujoco.set_mjcb_control(None)
-    return best
+    return bare_step_seconds(xml, nsteps, callback=Tick)
 
 
 def main(name: str = "afodst", duration_s: float = 12.0) -> None:

@@ -3,6 +3,7 @@ its cost relative to bare ``mj_step`` of the exported model at the same time ste
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 
@@ -13,16 +14,21 @@ from twin.plant import MujocoPlant
 from twin.rollout import make_controller, simulate
 
 
-def bare_step_seconds(xml: str, nsteps: int, repeats: int = 3) -> float:
-    """Best wall time of ``nsteps`` plain mj_step calls from the keyframe, s."""
+def bare_step_seconds(xml: str, nsteps: int, repeats: int = 3,
+                      callback: Callable[[], Callable] | None = None) -> float:
+    """Best wall time of ``nsteps`` plain mj_step calls from the keyframe, s; with
+    ``callback`` (a factory, called once per repeat) that control callback installed."""
+    from twin.rollout import control_callback
+
     m = mujoco.MjModel.from_xml_string(xml)
     d = mujoco.MjData(m)
     best = float("inf")
     for _ in range(repeats):
         mujoco.mj_resetDataKeyframe(m, d, 0)
-        t0 = time.perf_counter()
-        mujoco.mj_step(m, d, nstep=nsteps)
-        best = min(best, time.perf_counter() - t0)
+        with contextlib.nullcontext() if callback is None else control_callback(callback()):
+            t0 = time.perf_counter()
+            mujoco.mj_step(m, d, nstep=nsteps)
+            best = min(best, time.perf_counter() - t0)
     return best
 
 

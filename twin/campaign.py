@@ -410,13 +410,9 @@ def summary_text(summary: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _json_value(v: Any) -> Any:
-    """JSON has no NaN or infinity: a value that did not come out (or is unbounded) is null."""
-    return None if isinstance(v, float) and not math.isfinite(v) else v
-
-
 def _json_row(row: dict[str, Any]) -> dict[str, Any]:
-    return {c: _json_value(row[c]) for c in COLUMNS}
+    from twin.outputs import json_value
+    return {c: json_value(row[c]) for c in COLUMNS}
 
 
 def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path) -> list[str]:
@@ -611,7 +607,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
                                 c: {"gains_id": gains_id(g), "gains": dataclasses.asdict(g)
                                     if dataclasses.is_dataclass(g) else None}
                                 for c, g in gains.items()}},
-                            "summary": {c: {k: _json_value(v) for k, v in d.items()}
+                            "summary": {c: {k: outputs.json_value(v) for k, v in d.items()}
                                         for c, d in summary.items()},
                             "rows": [_json_row(r) for r in rows], "wall_s": wall},
                            args.json)

@@ -47,6 +47,7 @@ from controllers import AfodstControl, AfodstGains, AfsmcControl, AfsmcGains, Pi
 from controllers.tuned import GAINS_FILE  # noqa: E402
 from twin.errors import BadInput, SimulationDiverged
 from twin.faults import Fault
+from twin.outputs import json_value
 from twin.params import PRESETS, PlantParams
 from twin.rollout import design_model, simulate
 
@@ -187,17 +188,19 @@ INDICATOR_QUANTILE = 0.999       # of a healthy EMA's |f_hat_2|: the friction de
 MEDIUM_FAULT_FRACTION = 0.1      # a 'medium' fault: an excess of 10 % of the band, held for tau
 
 
-def calibrated_indicator(gains: AfodstGains, p: PlantParams) -> AfodstGains:
-    """``gains`` with the fault indicator calibrated on a condition-1 run (tuning seed, after
-    the first 2 s; no fault information): the dead band is the INDICATOR_QUANTILE of both
-    EMAs' |f_hat_2| (the drivetrain friction bound, see controllers/observer.py) and the
+def calibrated_indicator(gains: AfodstGains, p: PlantParams,
+                         duration_s: float = 12.0) -> AfodstGains:
+    """``gains`` with the fault indicator calibrated on a condition-1 run of ``duration_s``
+    (tuning seed, after the first 2 s; no fault information): the dead band is the
+    INDICATOR_QUANTILE of both EMAs' |f_hat_2| (the drivetrain friction bound, see
+    controllers/observer.py) and the
     allocation's 'medium' level is MEDIUM_FAULT_FRACTION of the band integrated over the
     indicator time. Both were fixed before tuning and are not tuned (condition 1 has no fault
     to tune them on)."""
     tau = gains.observer.indicator_time_s
     if not tau > 0:
         raise ValueError("the calibrated indicator needs indicator_time_s > 0")
-    r = simulate(p, build("afodst", p, gains), [], 12.0, TUNING_SEED)
+    r = simulate(p, build("afodst", p, gains), [], duration_s, TUNING_SEED)
     band = float(np.quantile(np.abs(r.telemetry["fault_estimate"][2000:]), INDICATOR_QUANTILE))
     observer = dataclasses.replace(gains.observer, indicator_deadband=band)
     return dataclasses.replace(gains, observer=observer,
@@ -405,16 +408,11 @@ def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
             "duration_s": hoist_cycle_s(p)}
 
 
-def _finite(x: Any) -> Any:
-    """JSON has no infinity: a failed (out-of-band) objective is stored as null."""
-    return None if isinstance(x, float) and not math.isfinite(x) else x
-
-
 def save_preset_scale(preset: str, results: dict[str, dict], command: str,
                       path: Path = GAINS_FILE) -> None:
     data = json.loads(path.read_text()) if path.exists() else {"controllers": {}}
     table = data.setdefault("presets", {}).setdefault(preset, {})
-    table.update({name: {**{k: _finite(v) for k, v in res.items()}, "command": command}
+    table.update({name: {**{k: json_value(v) for k, v in res.items()}, "command": command}
                   for name, res in results.items()})
     path.write_text(json.dumps(data, indent=2) + "\n")
     from controllers.tuned import _stored_presets
@@ -431,7 +429,7 @@ def preset_scale(name: str, preset: str, p: PlantParams) -> float:
 def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> None:
     """Store tuned gains (merged with those of other controllers already in ``path``), each
     with the command that produced it. ``run --gains FILE`` reads the same format."""
-    results = {name: {**{k: _finite(v) for k, v in res.items()}, "command": command}
+    results = {name: {**{k: json_value(v) for k, v in res.items()}, "command": command}
                for name, res in results.items()}
     data = {"method": __doc__.split("\n\n")[1].replace("\n", " "),
             "tuning_seed": TUNING_SEED, "controllers": results}

@@ -34,6 +34,7 @@ from twin.faults import condition_faults
 from twin.params import PRESETS
 from twin.plant import MujocoPlant
 from twin.rollout import design_model, make_controller, simulate
+from twin.tuning import calibrated_indicator
 
 LAB = PRESETS["lab"]
 _VIRTUAL_SPEEDS = dsc.DynamicSurface.virtual_speeds
@@ -117,13 +118,11 @@ def _deep_allocation(args: tuple[str, int]) -> tuple:
         p = sc.params()
         g = make_controller("afodst", p, preset=sc.preset).g
         if variant != "deep, stored":
-            # calibrate as twin.tuning.calibrated_indicator does, on the preset's own cycle
+            # calibrated on the preset's own no-fault cycle, allocation held at 0.5 meanwhile
             off = dataclasses.replace(g, observer=dataclasses.replace(
                 g.observer, indicator_deadband=1e12))
-            healthy = simulate(p, AfodstControl(design_model(p), off), [], sc.duration, 1)
-            band = float(np.quantile(np.abs(healthy.telemetry["fault_estimate"][2000:]), 0.999))
-            g = dataclasses.replace(g, observer=dataclasses.replace(
-                g.observer, indicator_deadband=band), indicator_ref=0.1 * 0.5 * band,
+            g = dataclasses.replace(
+                calibrated_indicator(off, p, sc.duration),
                 share_weighted_compensation=variant != "deep, calibrated, full compensation")
         r = simulate(p, AfodstControl(design_model(p), g), sc.fault_list(), sc.duration, sc.seed)
     m = r.metrics()
