@@ -1,6 +1,6 @@
 <mujoco model="blair_hoist">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="0.00025000000000000001" integrator="implicitfast" gravity="0 0 -9.8100000000000005">
+  <option timestep="0.000125" integrator="implicitfast" gravity="0 0 -9.8100000000000005">
     <flag contact="disable"/>
   </option>
   <default>
@@ -95,7 +95,7 @@
       </body>
     </body>
     <body name="left_rotor" pos="-0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00050000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>
@@ -175,7 +175,7 @@
       </body>
     </body>
     <body name="right_rotor" pos="0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00050000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>

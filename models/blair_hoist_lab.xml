@@ -1,6 +1,6 @@
 <mujoco model="blair_hoist">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="0.00020000000000000001" integrator="implicitfast" gravity="0 0 -9.8100000000000005">
+  <option timestep="0.0001" integrator="implicitfast" gravity="0 0 -9.8100000000000005">
     <flag contact="disable"/>
   </option>
   <default>
@@ -35,7 +35,7 @@
       </body>
     </body>
     <body name="left_rotor" pos="-0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00040000000000000002 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00020000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>
@@ -55,7 +55,7 @@
       </body>
     </body>
     <body name="right_rotor" pos="0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00040000000000000002 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00020000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>

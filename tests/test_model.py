@@ -119,11 +119,13 @@ def test_tendon_armature_needs_one_tree():
 
 def test_timestep_choice_and_refusal(lab):
     from twin.errors import BadInput
-    from twin.plant import STABILITY_OMEGA_DT, highest_frequency_rad_s
+    from twin.plant import ACCURACY_OMEGA_DT, STABILITY_OMEGA_DT, highest_frequency_rad_s
 
     w = highest_frequency_rad_s(lab)
     dt = choose_timestep(lab)
-    assert w * dt <= 0.5 + 1e-12
+    assert w * dt <= ACCURACY_OMEGA_DT + 1e-12
+    n = round(lab.control_period_s / dt)
+    assert w * lab.control_period_s / (n - 1) > ACCURACY_OMEGA_DT   # the largest such T_s/n
     assert lab.control_period_s / dt == pytest.approx(round(lab.control_period_s / dt))
     # independent estimate of the stiffest mode: the attachment mass between rope and link
     l_min = lab.vertical_rope_length_m - lab.hoist_distance_m

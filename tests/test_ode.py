@@ -5,6 +5,7 @@ closed-loop runs against the MuJoCo twin."""
 import dataclasses
 import json
 import math
+from concurrent.futures import ProcessPoolExecutor
 
 import mujoco
 import numpy as np
@@ -14,12 +15,12 @@ from controllers.none import NoControl
 from controllers.pid import PidControl, PidGains
 from twin import ode
 from twin.cli import main
-from twin.faults import Fault
+from twin.faults import Fault, condition_faults
 from twin.mjcf import build_xml
 from twin.modes import natural_frequencies_hz
 from twin.params import PRESETS
 from twin.plant import MujocoPlant, stiffness_and_mass
-from twin.rollout import design_model, simulate
+from twin.rollout import design_model, make_controller, simulate
 from twin.validate import CurrentStep, nrmse
 
 HAS_DRIVETRAIN_FRICTION = "drivetrain_friction_n_m" in {
@@ -261,6 +262,29 @@ def test_ode_run_agrees_with_mujoco_twin(lab, controller):
     np.testing.assert_allclose(od.drum_angle_rad, mj.drum_angle_rad, rtol=0,
                                atol=1e-3 * np.ptp(mj.drum_angle_rad))
     np.testing.assert_allclose(od.static_tension_n, mj.static_tension_n, rtol=1e-9)
+
+
+def _afodst_condition_2_rms(job: tuple[str, int]) -> float:
+    plant, seed = job
+    p = PRESETS["lab"]
+    run = ode.simulate_ode if plant == "ode" else simulate
+    return run(p, make_controller("afodst", p), condition_faults(2, 12.0), 12.0, seed)\
+        .metrics()["rms_n"]
+
+
+@pytest.mark.skipif(not HAS_DRIVETRAIN_FRICTION, reason="no drivetrain friction parameter")
+def test_afodst_closed_loop_with_friction_agrees_with_ode():
+    """Issue 4's criterion: AFODST with its stored gains on condition 2, lab preset as it is
+    (drivetrain friction on), the MuJoCo twin at its default step against the ODE plant: the
+    mean rms over seeds 0-7 within 10 %. MuJoCo's step is first order in dt and this loop
+    shows it (64 seeds: the MJCF low by 11 % at 0.2 ms, 6 % at the default 0.1 ms, 3 % at
+    0.05 ms; README, validation), so the test fails if the default step is coarsened back.
+    ~12 s per ODE run: the 16 runs go to two worker processes."""
+    seeds = range(8)
+    with ProcessPoolExecutor(2) as ex:
+        mj = np.array(list(ex.map(_afodst_condition_2_rms, [("mujoco", s) for s in seeds])))
+        od = np.array(list(ex.map(_afodst_condition_2_rms, [("ode", s) for s in seeds])))
+    assert od.mean() == pytest.approx(mj.mean(), rel=0.10)
 
 
 def test_same_seed_same_run_other_seed_other_winding(lab):

@@ -41,7 +41,7 @@ class PlantParams:
                                "the same segment length); N = 1 is exactly SPEC Sec. 2",
                             low=1, high=256)
     timestep_s: float = _f(0.0, "A: physics step; 0 = choose from the highest segment "
-                                "frequency (omega_max dt <= 0.5)", strict=False)
+                                "frequency (omega_max dt <= 0.25)", strict=False)
     control_period_s: float = _f(1e-3, "P: the xPC target samples at 1 kHz")
 
     # --- rope -----------------------------------------------------------------------------

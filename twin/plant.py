@@ -18,7 +18,14 @@ from twin.errors import BadInput
 from twin.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
 from twin.params import PlantParams
 
-ACCURACY_OMEGA_DT = 0.5     # default dt: highest mode sampled >= 12.6 times per period (~1 %)
+# Default dt: omega_max dt <= 0.25, the highest mode sampled >= 25 times per period. Set by the
+# closed loop, not the modes (0.5 keeps those within ~1 %): MuJoCo's step is first order in dt
+# (backward-Euler damping, the half-step velocity), and AFODST's friction closed loop amplifies
+# it. Its condition-2 rms on the lab, 64 seeds paired with the ODE plant (converged in its
+# friction regularization): MJCF low by 12.0 % at omega dt 0.47 (0.2 ms), 7.8 % at 0.23,
+# 5.1 % at 0.12 (README, validation; docs/diagnostics/diagnostics.py timestep). PID moved
+# 0.2 %, AFSMC 1.7 % between 0.2 and 0.05 ms.
+ACCURACY_OMEGA_DT = 0.25
 STABILITY_OMEGA_DT = 1.9    # semi-implicit Euler is stable for omega dt < 2; keep a 5 % margin
 SENSORS_PER_SIDE = 8        # order as written by mjcf.build_xml
 

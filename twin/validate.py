@@ -18,13 +18,14 @@ e. the lowest natural frequencies, drum held and brakes on: ``twin.modes`` (MJCF
 f. (when the preset has drivetrain friction) open-loop stick-slip: a sine current peaking just
    above breakaway on the left EMA, drum at rest: the tension difference. This is the regime
    the friction closed loop lives in (currents held at breakaway between slips), compared
-   trace by trace, where the closed loop itself is chaotic.
+   trace by trace.
 Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
-braked rotors carry it no load anyway). The closed loop with friction is not a case here (an
-ODE run takes ~10 s, and tens of seeds are needed): with friction PID agrees run by run
-(~0.1 %), but tuned AFODST is chaotic, its runs uncorrelated between the plants, and its
-24-seed means differ by ~10 % (0.232 against 0.257 N); without its carriage-velocity
-feedforward AFODST agrees again (README; docs/diagnostics/diagnostics.py plants).
+braked rotors carry it no load anyway). The closed loop with friction is checked over seeds
+instead (an ODE run with friction takes ~12 s; tests/test_ode.py, README): AFODST with the
+stored gains on condition 2, lab preset as it is, the MJCF at its default step is low by 6 %
+in the mean rms over 64 seeds (per-seed correlation 0.99). That gap is MuJoCo's first-order
+step error, 11 % at 0.2 ms and 3 % at 0.05 ms, which is what set the default step
+(``twin.plant.ACCURACY_OMEGA_DT``).
 """
 
 from __future__ import annotations
@@ -192,11 +193,10 @@ def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]
     """Closed loop on condition 2 in SPEC's dynamics (no drivetrain friction), AFODST with its
     hand-design gains, compared trace by trace.
 
-    Why not the tuned gains with the preset's friction: the tuned gains need the friction to
-    be stable (without it, rms ~72 N on both plants), and with it the tuned AFODST loop is
-    chaotic: its runs are uncorrelated between the plants, so a trace comparison means
-    nothing there and a mean over seeds needs tens of seeds (~10 s per ODE run); see the
-    module doc. The friction mechanism is validated open loop instead (case f)."""
+    The hand design, not the stored gains: a validation case should not change with each
+    re-tune, and earlier tunings were unstable without the friction (the present ones are
+    not: 2.1 % NRMSE, rms 0.0692 against 0.0709 N). With the friction the stored gains are
+    compared over seeds (module doc); the friction mechanism itself open loop (case f)."""
     from controllers import AfodstControl
     from twin.rollout import design_model
 

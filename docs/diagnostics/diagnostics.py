@@ -13,6 +13,13 @@
 * ``plants``: condition 2 with friction on both plants (MuJoCo, ODE), 24 seeds each, for PID,
   AFODST and AFODST without its carriage-velocity feedforward (README, validation; the ODE
   runs take ~10 s each: ~8 min on two workers);
+* ``allocation-held``: AFODST with its fault indicator's dead band disabled (so mu stays at 0.5
+  and the dead EMA is also fully compensated), conditions 3 and 4, seeds 0-4 (README,
+  Table 2). Columns: rms, max ratio;
+* ``timestep``: AFODST on condition 2 with friction, the MuJoCo plant at dt 0.2 / 0.1 / 0.05 ms
+  against the ODE plant, 64 seeds each, paired by seed: the ratio of the mean rms (ODE over
+  MJCF) with a 95 % bootstrap interval (README, validation; sets ACCURACY_OMEGA_DT in
+  twin/plant.py; the ODE runs take ~12 s each: ~8 min on two workers);
 * ``deep-allocation``: AFODST on the deep-shaft cycle (scenarios/deep_shaft_cycle.toml) with the
   stored gains, with the fault indicator calibrated on the deep shaft's own no-fault cycle, and
   with that plus the paper's full fault compensation; and the lab's condition 4 with full
@@ -106,6 +113,32 @@ def _plants(args: tuple[str, str, int]) -> tuple:
                                  .metrics()["rms_n"],)
 
 
+def _allocation_held(args: tuple[int, int]) -> tuple:
+    cond, seed = args
+    g = make_controller("afodst", LAB).g
+    g = dataclasses.replace(g, observer=dataclasses.replace(g.observer, indicator_deadband=1e12))
+    m = _afodst(cond, seed, g).metrics()
+    return cond, (m["rms_n"], m["max_ratio"])
+
+
+def _timestep(args: tuple[str, float, int]) -> tuple:
+    plant, dt, seed = args
+    c = make_controller("afodst", LAB)
+    if plant == "ode":
+        r = ode.simulate_ode(LAB, c, condition_faults(2, 12.0), 12.0, seed)
+    else:
+        r = simulate(LAB.replace(timestep_s=dt), c, condition_faults(2, 12.0), 12.0, seed)
+    return (plant, dt), (r.metrics()["rms_n"], seed)
+
+
+def paired_ratio(ref: np.ndarray, x: np.ndarray, resamples: int = 20000) -> tuple:
+    """mean(ref) / mean(x) over the same seeds, and its 95 % bootstrap interval (seeds
+    resampled in pairs, so the per-seed correlation of the two plants narrows it)."""
+    idx = np.random.default_rng(0).integers(0, len(x), (resamples, len(x)))
+    boot = ref[idx].mean(axis=1) / x[idx].mean(axis=1)
+    return ref.mean() / x.mean(), *np.quantile(boot, [0.025, 0.975])
+
+
 def _deep_allocation(args: tuple[str, int]) -> tuple:
     variant, seed = args
     if variant == "lab condition 4, full compensation":
@@ -141,6 +174,10 @@ RUNS = {
     "deep-allocation": (_deep_allocation, [
         ("deep, stored", 0), ("deep, calibrated", 0), ("deep, calibrated, full compensation", 0),
         *[("lab condition 4, full compensation", s) for s in range(5)]]),
+    "allocation-held": (_allocation_held, [(c, s) for c in (3, 4) for s in range(5)]),
+    "timestep": (_timestep, [(pl, dt, s) for pl, dt in (("ode", 0.0), ("mujoco", 2e-4),
+                                                          ("mujoco", 1e-4), ("mujoco", 5e-5))
+                             for s in range(64)]),
     "plants": (_plants, [(c, p, s) for c in ("pid", "afodst", "afodst without feedforward")
                          for p in ("mujoco", "ode") for s in range(24)]),
 }
@@ -156,8 +193,16 @@ def main(name: str) -> None:
         v = np.array(rows)
         se = v[:, 0].std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else float("nan")
         extra = "".join(f"  col{j} mean {v[:, j].mean():.4g} max {v[:, j].max():.4g}"
-                        for j in range(1, v.shape[1]))
+                        for j in range(1, v.shape[1]) if name != "timestep")   # col 1: seed
         print(f"{name} {key}: rms mean {v[:, 0].mean():.4f} N (se {se:.4f}, n {len(v)}){extra}")
+    if name == "timestep":                  # paired by seed (the last column) with the ODE
+        ref = np.array(sorted(results[("ode", 0.0)], key=lambda r: r[1]))[:, 0]
+        for key, rows in results.items():
+            if key[0] == "mujoco":
+                x = np.array(sorted(rows, key=lambda r: r[1]))[:, 0]
+                ratio, lo, hi = paired_ratio(ref, x)
+                print(f"  ODE / MJCF at dt {key[1] * 1e3:g} ms: {ratio:.4f} "
+                      f"(95 % {lo:.4f}-{hi:.4f}), per-seed corr {np.corrcoef(ref, x)[0, 1]:.2f}")
 
 
 if __name__ == "__main__":
