@@ -3,8 +3,8 @@
 
 Prints a pyinstrument call tree of one rollout and a per-sample budget measured without the
 profiler: bare mj_step of the exported model, the same with a no-op control callback (MuJoCo's
-dispatch into Python, five per 1 kHz sample at dt = 0.2 ms), the controller's step alone, and the
-rest (the sampled loop's bookkeeping)."""
+dispatch into Python, ten per 1 kHz sample at the lab's dt = 0.1 ms), the controller's step
+alone, and the rest (the sampled loop's bookkeeping)."""
 
 import sys
 import timeit

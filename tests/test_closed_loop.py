@@ -28,9 +28,10 @@ def test_afodst_keeps_condition_4_within_the_band(afodst_condition_4):
 
 
 def test_allocation_moves_to_the_healthy_left_ema_during_faults(afodst_condition_4):
-    # Measured with the stored gains: mu 0.500 before the faults, ~0.62 in the windows (max
-    # ~0.71), indicators ~0.01 (left) against ~75 (right). Before the observer's friction
-    # dead band, stick-slip set both indicators (~560-820) and mu stayed within 0.46-0.58.
+    # Measured with the stored gains (seed 0): mu 0.500 before the faults, 0.70 and 0.74 over
+    # the two windows (max 0.88), window-mean indicators 0.07 / 0.50 (left) against 118 / 140
+    # (right). Before the observer's friction dead band, stick-slip set both indicators
+    # (~560-820) and mu stayed within 0.46-0.58.
     r = afodst_condition_4
     t, mu = r.time_s, r.telemetry["allocation_mu"]
     before = mu[(t > 1.0) & (t < 2.4)]

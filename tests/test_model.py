@@ -125,7 +125,7 @@ def test_timestep_choice_and_refusal(lab):
     dt = choose_timestep(lab)
     assert w * dt <= ACCURACY_OMEGA_DT + 1e-12
     n = round(lab.control_period_s / dt)
-    assert w * lab.control_period_s / (n - 1) > ACCURACY_OMEGA_DT   # the largest such T_s/n
+    assert n == 1 or w * lab.control_period_s / (n - 1) > ACCURACY_OMEGA_DT  # largest T_s/n
     assert lab.control_period_s / dt == pytest.approx(round(lab.control_period_s / dt))
     # independent estimate of the stiffest mode: the attachment mass between rope and link
     l_min = lab.vertical_rope_length_m - lab.hoist_distance_m

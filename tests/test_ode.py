@@ -264,6 +264,21 @@ def test_ode_run_agrees_with_mujoco_twin(lab, controller):
     np.testing.assert_allclose(od.static_tension_n, mj.static_tension_n, rtol=1e-9)
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(not HAS_DRIVETRAIN_FRICTION, reason="no drivetrain friction parameter")
+@pytest.mark.parametrize("controller", ["pid", "afsmc"])
+def test_tuned_controllers_agree_with_ode_with_friction(lab, controller):
+    """The stored gains on the lab preset as it is (drivetrain friction on), condition 1, one
+    seed: rms within 5 % and the tension-difference traces within 10 % of their range on the
+    two plants (measured: PID 0.8 % and 3.0 %, AFSMC 1.2 % and 5.1 %; AFODST is compared over
+    seeds below). These loops stay close to the ODE run by run with friction; the residual is
+    MuJoCo's step error at the stick-slip transitions."""
+    mj = simulate(lab, make_controller(controller, lab), [], 12.0, seed=3)
+    od = ode.simulate_ode(lab, make_controller(controller, lab), [], 12.0, seed=3)
+    assert od.metrics()["rms_n"] == pytest.approx(mj.metrics()["rms_n"], rel=0.05)
+    assert nrmse(tension_diff(mj), tension_diff(od)) < 0.10
+
+
 def _afodst_condition_2_rms(job: tuple[str, int]) -> float:
     plant, seed = job
     p = PRESETS["lab"]
@@ -272,18 +287,20 @@ def _afodst_condition_2_rms(job: tuple[str, int]) -> float:
         .metrics()["rms_n"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HAS_DRIVETRAIN_FRICTION, reason="no drivetrain friction parameter")
 def test_afodst_closed_loop_with_friction_agrees_with_ode():
     """Issue 4's criterion: AFODST with its stored gains on condition 2, lab preset as it is
     (drivetrain friction on), the MuJoCo twin at its default step against the ODE plant: the
     mean rms over seeds 0-7 within 10 %. MuJoCo's step is first order in dt and this loop
-    shows it (64 seeds: the MJCF low by 11 % at 0.2 ms, 6 % at the default 0.1 ms, 3 % at
-    0.05 ms; README, validation), so the test fails if the default step is coarsened back.
-    ~12 s per ODE run: the 16 runs go to two worker processes."""
-    seeds = range(8)
+    shows it: ODE / MJCF over these seeds 1.064 at the default 0.1 ms, 1.112 at 0.2 ms and
+    1.035 at 0.05 ms (64 seeds: 1.061, 1.111, 1.032; README, validation), so the test also
+    fails if the default step is coarsened back to 0.2 ms. ~12 s per ODE run: the 16 runs go
+    to two worker processes."""
+    jobs = [(plant, s) for plant in ("mujoco", "ode") for s in range(8)]
     with ProcessPoolExecutor(2) as ex:
-        mj = np.array(list(ex.map(_afodst_condition_2_rms, [("mujoco", s) for s in seeds])))
-        od = np.array(list(ex.map(_afodst_condition_2_rms, [("ode", s) for s in seeds])))
+        rms = np.array(list(ex.map(_afodst_condition_2_rms, jobs)))
+    mj, od = rms[:8], rms[8:]
     assert od.mean() == pytest.approx(mj.mean(), rel=0.10)
 
 

@@ -22,9 +22,10 @@ from twin.params import PlantParams
 # closed loop, not the modes (0.5 keeps those within ~1 %): MuJoCo's step is first order in dt
 # (backward-Euler damping, the half-step velocity), and AFODST's friction closed loop amplifies
 # it. Its condition-2 rms on the lab, 64 seeds paired with the ODE plant (converged in its
-# friction regularization): MJCF low by 12.0 % at omega dt 0.47 (0.2 ms), 7.8 % at 0.23,
-# 5.1 % at 0.12 (README, validation; docs/diagnostics/diagnostics.py timestep). PID moved
-# 0.2 %, AFSMC 1.7 % between 0.2 and 0.05 ms.
+# friction regularization), ODE / MJCF at omega dt 0.47 (0.2 ms) / 0.23 / 0.12: 1.111 / 1.061
+# / 1.032 with the stored gains, 1.120 / 1.078 / 1.051 with the previous ones (README,
+# validation; docs/diagnostics/diagnostics.py timestep). PID moved 0.2 %, AFSMC 1.7 % between
+# 0.2 and 0.05 ms (previous gains).
 ACCURACY_OMEGA_DT = 0.25
 STABILITY_OMEGA_DT = 1.9    # semi-implicit Euler is stable for omega dt < 2; keep a 5 % margin
 SENSORS_PER_SIDE = 8        # order as written by mjcf.build_xml

@@ -22,9 +22,9 @@ f. (when the preset has drivetrain friction) open-loop stick-slip: a sine curren
 Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
 braked rotors carry it no load anyway). The closed loop with friction is checked over seeds
 instead (an ODE run with friction takes ~12 s; tests/test_ode.py, README): AFODST with the
-stored gains on condition 2, lab preset as it is, the MJCF at its default step is low by 6 %
-in the mean rms over 64 seeds (per-seed correlation 0.99). That gap is MuJoCo's first-order
-step error, 11 % at 0.2 ms and 3 % at 0.05 ms, which is what set the default step
+stored gains on condition 2, lab preset as it is: ODE / MJCF mean rms over 64 seeds 1.061 at
+the default step (per-seed correlation 0.99). That gap is MuJoCo's first-order step error,
+1.111 at 0.2 ms and 1.032 at 0.05 ms, which is what set the default step
 (``twin.plant.ACCURACY_OMEGA_DT``).
 """
 
@@ -150,7 +150,7 @@ def case_current_step(p: PlantParams) -> dict[str, Any]:
     return _case("b. open-loop EMA current step (left), drum at rest", "tension difference "
                  f"F_cn(1) - F_cn(2) after a {step:.3g} A step at {STEP_AT_S:g} s, NRMSE over "
                  "the ODE trace's range", nrmse(_diff(mj), _diff(od)), 0.01,
-                 "1 %: only MuJoCo's step error remains (implicitfast, omega_max dt = 0.5: "
+                 "1 %: only MuJoCo's step error remains (implicitfast, omega_max dt <= 0.25: "
                  "first order in dt in the damping, a 1-step lag of the current)",
                  step_a=step, ode_range_n=float(np.ptp(_diff(od))))
 
@@ -255,9 +255,11 @@ def case_stick_slip(p: PlantParams) -> dict[str, Any]:
                  f"{STICK_SLIP_HZ:g} Hz sine current ({STICK_SLIP_OVERDRIVE:g} x breakaway), "
                  "NRMSE over the ODE trace's range", nrmse(_diff(mj), _diff(od)), 0.02,
                  "2 %: MuJoCo's step error at the slip-stick transitions and the ODE's "
-                 "friction regularization (lab 0.6 %, deep shaft 1.2 %; against the MJCF at "
-                 "dt/16 0.5 % and 0.12 %); the ODE's former v_eps let the rotor creep on "
-                 "after each slip: lab 4.4 %, deep shaft 28 %",
+                 "friction regularization (measured at the default step: lab 0.12 %, deep "
+                 "shaft 1.2 %; at 0.2 ms the lab gave 0.6 %; against the MJCF at 12.5 us, lab "
+                 "0.5 %, so the default step's 0.12 % is partly cancelling errors); the ODE's "
+                 "former v_eps let the rotor creep on after each slip: lab 4.4 %, deep shaft "
+                 "28 %",
                  amplitude_a=amp, ode_range_n=float(np.ptp(_diff(od))),
                  mujoco_rms_n=mj.metrics()["rms_n"], ode_rms_n=od.metrics()["rms_n"])
 

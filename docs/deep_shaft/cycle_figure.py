@@ -1,6 +1,8 @@
 """The deep-shaft hoisting cycle of `scenarios/deep_shaft_cycle.toml` (right EMA at 40 % torque
 from 40 s to 55 s) for each controller, as one figure: `python docs/deep_shaft/cycle_figure.py
-[OUT.png]` (default docs/deep_shaft/cycle.png; ~15 s of wall time per controller)."""
+[OUT.png]` (default docs/deep_shaft/cycle.png; ~30 s of wall time per controller). Prints the
+README's table rows: tension-loop scale, max abs dF, rms, max dF/F_avg, in band, wall time of
+the stepping."""
 
 import sys
 
@@ -11,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from twin.rollout import make_controller, simulate  # noqa: E402
 from twin.scenario import load  # noqa: E402
+from twin.tuning import preset_scale  # noqa: E402
 
 
 def main(out: str = "docs/deep_shaft/cycle.png") -> None:
@@ -23,6 +26,10 @@ def main(out: str = "docs/deep_shaft/cycle.png") -> None:
         t, tn = r.time_s, r.tension_n
         d_f = tn[:, 0] - tn[:, 1]
         label = f"{name}: max {m['max_ratio']:.2%}"
+        scale = "-" if name == "none" else f"{preset_scale(name, sc.preset, p):.4f}"
+        print(f"| {name} | {scale} | {m['max_abs_n']:,.0f} | {m['rms_n']:,.0f} | "
+              f"{m['max_ratio']:.2%} | {'yes' if m['within_regulation'] else 'no'} | "
+              f"{r.wall_s:.1f} s |".replace(",", " "))
         ax[1].plot(t, d_f / 1e3, lw=0.7, label=label)
         ax[2].plot(t, 100 * d_f / tn.mean(axis=1), lw=0.7, label=label)
         if name == "afodst":
@@ -35,7 +42,7 @@ def main(out: str = "docs/deep_shaft/cycle.png") -> None:
         a.grid(alpha=0.3)
     ax[0].set(ylabel="kN", title="deep shaft, 1400 m cycle, right EMA at 40 % torque "
                                  "(shaded)")
-    ax[1].set(ylabel="dF (kN)")
+    ax[1].set(ylabel="dF (kN)", ylim=(-8, 8))      # a diverging controller would hide the rest
     ax[2].set(ylabel="dF / F_avg (%)", xlabel="time (s)", ylim=(-15, 15))
     ax[2].axhline(10, color="r", lw=0.6)
     ax[2].axhline(-10, color="r", lw=0.6)

@@ -4,22 +4,23 @@
 * ``feedforward``: AFODST with its step-1 carriage-velocity feedforward as the paper has it,
   removed, or low-passed; conditions 1 and 4, seeds 0-3 (README, Table 2);
 * ``speed-integral``: AFODST's speed-loop RBF term without leak and learning 100-10 000x faster
-  (integral-like action); condition 1, seeds 0-2 (README, Table 2);
+  (integral-like action); condition 1, seeds 0-2 (a session-2 finding with the gains of then:
+  no help);
 * ``creep``: the MuJoCo closed loop (AFODST, condition 2) with the rotor friction constraint's
   impedance raised so that a rotor below breakaway creeps 10x and 100x less; 32 seeds
-  (README, validation);
+  (session 2, hunting the MJCF/ODE gap that ``timestep`` explains: no effect);
 * ``friction-level``: the same closed loop at 0.095 / 0.1 / 0.105 N m drivetrain friction;
-  32 seeds (README, validation);
+  32 seeds (session 2, same hunt: no effect);
 * ``plants``: condition 2 with friction on both plants (MuJoCo, ODE), 24 seeds each, for PID,
-  AFODST and AFODST without its carriage-velocity feedforward (README, validation; the ODE
-  runs take ~10 s each: ~8 min on two workers);
+  AFODST and AFODST without its carriage-velocity feedforward (session 2, same hunt; the ODE
+  runs take ~12 s each: ~8 min on two workers);
 * ``allocation-held``: AFODST with its fault indicator's dead band disabled (so mu stays at 0.5
   and the dead EMA is also fully compensated), conditions 3 and 4, seeds 0-4 (README,
   Table 2). Columns: rms, max ratio;
 * ``timestep``: AFODST on condition 2 with friction, the MuJoCo plant at dt 0.2 / 0.1 / 0.05 ms
   against the ODE plant, 64 seeds each, paired by seed: the ratio of the mean rms (ODE over
   MJCF) with a 95 % bootstrap interval (README, validation; sets ACCURACY_OMEGA_DT in
-  twin/plant.py; the ODE runs take ~12 s each: ~8 min on two workers);
+  twin/plant.py; the ODE runs take ~12 s each: ~9 min on two workers);
 * ``deep-allocation``: AFODST on the deep-shaft cycle (scenarios/deep_shaft_cycle.toml) with the
   stored gains, with the fault indicator calibrated on the deep shaft's own no-fault cycle, and
   with that plus the paper's full fault compensation; and the lab's condition 4 with full
@@ -128,7 +129,7 @@ def _timestep(args: tuple[str, float, int]) -> tuple:
         r = ode.simulate_ode(LAB, c, condition_faults(2, 12.0), 12.0, seed)
     else:
         r = simulate(LAB.replace(timestep_s=dt), c, condition_faults(2, 12.0), 12.0, seed)
-    return (plant, dt), (r.metrics()["rms_n"], seed)
+    return (plant, dt), (r.metrics()["rms_n"],)
 
 
 def paired_ratio(ref: np.ndarray, x: np.ndarray, resamples: int = 20000) -> tuple:
@@ -193,13 +194,13 @@ def main(name: str) -> None:
         v = np.array(rows)
         se = v[:, 0].std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else float("nan")
         extra = "".join(f"  col{j} mean {v[:, j].mean():.4g} max {v[:, j].max():.4g}"
-                        for j in range(1, v.shape[1]) if name != "timestep")   # col 1: seed
+                        for j in range(1, v.shape[1]))
         print(f"{name} {key}: rms mean {v[:, 0].mean():.4f} N (se {se:.4f}, n {len(v)}){extra}")
-    if name == "timestep":                  # paired by seed (the last column) with the ODE
-        ref = np.array(sorted(results[("ode", 0.0)], key=lambda r: r[1]))[:, 0]
+    if name == "timestep":     # paired by seed: ex.map keeps the jobs' (seed) order per key
+        ref = np.array(results[("ode", 0.0)])[:, 0]
         for key, rows in results.items():
             if key[0] == "mujoco":
-                x = np.array(sorted(rows, key=lambda r: r[1]))[:, 0]
+                x = np.array(rows)[:, 0]
                 ratio, lo, hi = paired_ratio(ref, x)
                 print(f"  ODE / MJCF at dt {key[1] * 1e3:g} ms: {ratio:.4f} "
                       f"(95 % {lo:.4f}-{hi:.4f}), per-seed corr {np.corrcoef(ref, x)[0, 1]:.2f}")
