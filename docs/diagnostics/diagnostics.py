@@ -4,15 +4,16 @@
 * ``feedforward``: AFODST with its step-1 carriage-velocity feedforward as the paper has it,
   removed, or low-passed; conditions 1 and 4, seeds 0-3 (README, Table 2);
 * ``speed-integral``: AFODST's speed-loop RBF term without leak and learning 100-10 000x faster
-  (integral-like action); condition 1, seeds 0-2 (a session-2 finding with the gains of then:
-  no help);
+  (integral-like action); condition 1, seeds 0-2 (an earlier finding, with the gains tuned
+  at 0.2 ms before these: no help);
 * ``creep``: the MuJoCo closed loop (AFODST, condition 2) with the rotor friction constraint's
   impedance raised so that a rotor below breakaway creeps 10x and 100x less; 32 seeds
-  (session 2, hunting the MJCF/ODE gap that ``timestep`` explains: no effect);
+  (an earlier hunt for the MJCF/ODE gap that ``timestep`` explains, previous gains: no
+  effect);
 * ``friction-level``: the same closed loop at 0.095 / 0.1 / 0.105 N m drivetrain friction;
-  32 seeds (session 2, same hunt: no effect);
+  32 seeds (the same hunt: no effect);
 * ``plants``: condition 2 with friction on both plants (MuJoCo, ODE), 24 seeds each, for PID,
-  AFODST and AFODST without its carriage-velocity feedforward (session 2, same hunt; the ODE
+  AFODST and AFODST without its carriage-velocity feedforward (the same hunt; the ODE
   runs take ~12 s each: ~8 min on two workers);
 * ``allocation-held``: AFODST with its fault indicator's dead band disabled (so mu stays at 0.5
   and the dead EMA is also fully compensated), conditions 3 and 4, seeds 0-4 (README,
