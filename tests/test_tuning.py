@@ -79,6 +79,8 @@ def test_preset_scale_search_on_the_lab_itself():
     g = tuning.scaled("pid", tuning.base_gains("pid"), 0.5)
     assert g.kp_tension == 0.5 * tuning.base_gains("pid").kp_tension
     assert g.ki_tension == 0.25 * tuning.base_gains("pid").ki_tension
+    assert g.kd_tension == tuning.base_gains("pid").kd_tension
+    assert g.derivative_filter_s == 2 * tuning.base_gains("pid").derivative_filter_s
 
 
 def test_differential_evolution_spends_the_budget_and_never_returns_worse(tmp_path):

@@ -334,8 +334,11 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
 # costs ~100x a lab one). The speed loops are designed from J_hs and K_t and stay; the
 # tension-loop rates scale with the lowest natural frequency (drum held, brakes on) relative
 # to the lab rig's: proportional gains and rates by s, integral gains by s^2.
+# Exponents of the scale factor s per tension-loop parameter: the loop's transfer function
+# maps as s C_lab(j omega / s) (its output is a speed command, a rate), so gains x s, integral
+# gains x s^2, derivative gains x 1 and the loop's own time constants x 1/s.
 TENSION_LOOP_POWERS = {
-    "pid": {"kp_tension": 1, "ki_tension": 2},
+    "pid": {"kp_tension": 1, "ki_tension": 2, "derivative_filter_s": -1},
     "afsmc": {"k_af": 1, "surface_lambda": 1, "gamma": 2, "eta": 1},
     "afodst": {"dsc.sigma1": 1, "dsc.eta1": 1, "dsc.varpi1": 1, "dsc.rho1": 1},
 }
