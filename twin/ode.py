@@ -44,16 +44,15 @@ rad/s on the deep shaft), and the rotor-speed atol is held at v_eps/10 or below.
 breakaway a rotor creeps at v_eps atanh(torque/F), which grows without bound as the torque
 nears F, and that is where a closed loop with friction sits (the controllers hold the current
 at breakaway between slips). So v_eps is set in that regime, by validate case f (a sine current
-peaking 2 % above breakaway on the left EMA, drum at rest), against the MJCF at dt/16
-(converged): lab NRMSE 5 % with the former v_eps (1e-5 of the cruise speed at the nut, 10x
-larger; the rotor crept on after each slip; 4.4 % against the MJCF at its own step), 0.5 % now;
-deep shaft 28 % with the former rule (v_eps tied to the 18 m/s cruise speed, 0.28 rad/s at the
-rotor), 2.2 % at 1/1000 of it without the atol bound (v_eps then far below the rotor-speed
-atol), 0.12 % now. MuJoCo's ``frictionloss``
-is a soft constraint, not this law: with its default solref/solimp a light rotor below
-breakaway creeps like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m
-applied: 1.29 rad/s). A braked rotor's friction is left out (see
-:meth:`OdePlant.active_friction`).
+peaking 2 % above breakaway on the left EMA, drum at rest), against the MJCF at 12.5 us
+(converged; 1/16 of the former 0.2 ms step): lab NRMSE 5 % with the former v_eps (1e-5 of the
+cruise speed at the nut, 10x larger; the rotor crept on after each slip; 4.4 % against the MJCF
+at its own step), 0.5 % now; deep shaft 28 % with the former rule (v_eps tied to the 18 m/s
+cruise speed, 0.28 rad/s at the rotor), 2.2 % at 1/1000 of it without the atol bound (v_eps
+then far below the rotor-speed atol), 0.12 % now. MuJoCo's ``frictionloss`` is a soft
+constraint, not this law: with its default solref/solimp a light rotor below breakaway creeps
+like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m applied: 1.29
+rad/s). A braked rotor's friction is left out (see :meth:`OdePlant.active_friction`).
 
 Integration. Within one sample interval every input is held (zero-order hold of the controller
 currents, the drum reference and the fault values) and every parameter is held, so the plant

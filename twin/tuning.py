@@ -331,12 +331,11 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
 
 
 # Other plants: the gains tuned on the lab rig are scaled, not re-tuned (a deep-shaft rollout
-# costs ~100x a lab one). The speed loops are designed from J_hs and K_t and stay; the
-# tension-loop rates scale with the lowest natural frequency (drum held, brakes on) relative
-# to the lab rig's: proportional gains and rates by s, integral gains by s^2.
-# Exponents of the scale factor s per tension-loop parameter: the loop's transfer function
-# maps as s C_lab(j omega / s) (its output is a speed command, a rate), so gains x s, integral
-# gains x s^2, derivative gains x 1 and the loop's own time constants x 1/s.
+# costs ~100x a lab one). The speed loops are designed from J_hs and K_t and stay; the tension
+# loop is time-scaled by s, the lowest natural frequency (drum held, brakes on) relative to the
+# lab rig's: its transfer function maps as s C_lab(j omega / s) (its output is a speed command,
+# a rate), so below, the exponent of s per parameter: proportional gains and rates x s,
+# integral gains x s^2, derivative gains x 1 and the loop's own time constants x 1/s.
 TENSION_LOOP_POWERS = {
     "pid": {"kp_tension": 1, "ki_tension": 2, "derivative_filter_s": -1},
     "afsmc": {"k_af": 1, "surface_lambda": 1, "gamma": 2, "eta": 1},
@@ -411,12 +410,17 @@ def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
             "duration_s": hoist_cycle_s(p)}
 
 
+def _entries(results: dict[str, dict], command: str) -> dict[str, dict]:
+    """Per controller: its result, JSON-safe (a failed objective is null), and the command."""
+    return {name: {**{k: json_value(v) for k, v in res.items()}, "command": command}
+            for name, res in results.items()}
+
+
 def save_preset_scale(preset: str, results: dict[str, dict], command: str,
                       path: Path = GAINS_FILE) -> None:
     data = json.loads(path.read_text()) if path.exists() else {"controllers": {}}
     table = data.setdefault("presets", {}).setdefault(preset, {})
-    table.update({name: {**{k: json_value(v) for k, v in res.items()}, "command": command}
-                  for name, res in results.items()})
+    table.update(_entries(results, command))
     path.write_text(json.dumps(data, indent=2) + "\n")
     from controllers.tuned import _stored_presets
     _stored_presets.cache_clear()
@@ -432,8 +436,7 @@ def preset_scale(name: str, preset: str, p: PlantParams) -> float:
 def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> None:
     """Store tuned gains (merged with those of other controllers already in ``path``), each
     with the command that produced it. ``run --gains FILE`` reads the same format."""
-    results = {name: {**{k: json_value(v) for k, v in res.items()}, "command": command}
-               for name, res in results.items()}
+    results = _entries(results, command)
     data = {"method": __doc__.split("\n\n")[1].replace("\n", " "),
             "tuning_seed": TUNING_SEED, "controllers": results}
     if path.exists():

@@ -79,8 +79,12 @@ class CurrentStep:
             self.hold = y.current_a.copy()
         u = self.hold.copy()
         if t >= self.at_s - 1e-12:
-            u[0] += self.step_a
+            u[0] += self.added_a(t)
         return u
+
+    def added_a(self, t: float) -> float:
+        """The current added to the left EMA's hold from ``at_s`` on, A."""
+        return self.step_a
 
 
 class SineCurrent(CurrentStep):
@@ -93,13 +97,8 @@ class SineCurrent(CurrentStep):
         self.hz = hz
         super().__init__(amp_a, at_s)
 
-    def step(self, t: float, y: Measurements) -> np.ndarray:
-        if self.hold is None:
-            self.hold = y.current_a.copy()
-        u = self.hold.copy()
-        if t >= self.at_s - 1e-12:
-            u[0] += self.step_a * math.sin(2 * math.pi * self.hz * (t - self.at_s))
-        return u
+    def added_a(self, t: float) -> float:
+        return self.step_a * math.sin(2 * math.pi * self.hz * (t - self.at_s))
 
 
 def nrmse(x: np.ndarray, ref: np.ndarray) -> float:
