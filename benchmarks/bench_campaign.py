@@ -9,8 +9,8 @@ nothing about the code."""
 import sys
 import time
 
-from twin.campaign import CampaignSpec, run_campaign
-from twin.executors import make_executor
+from twin.studies.campaign import CampaignSpec, run_campaign
+from twin.studies.executors import make_executor
 
 
 def timed(spec: CampaignSpec, workers: int) -> tuple[float, list]:

@@ -4,8 +4,8 @@ closed loop >= 30x real time."""
 
 import timeit
 
-from twin.params import PRESETS
-from twin.plant import MujocoPlant
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import MujocoPlant
 from twin.rollout import make_controller, simulate
 
 

@@ -17,10 +17,10 @@ import time
 from pathlib import Path
 
 from controllers import CONTROLLERS
-from twin.faults import condition_faults
-from twin.params import PRESETS
-from twin.plant import choose_timestep
-from twin.recording import write_recording
+from twin.plant.faults import condition_faults
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import choose_timestep
+from twin.io.recording import write_recording
 from twin.rollout import make_controller, simulate
 
 TARGET = 0.10

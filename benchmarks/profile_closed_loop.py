@@ -9,9 +9,9 @@ alone, and the rest (the sampled loop's bookkeeping)."""
 import sys
 import timeit
 
-from twin.bench import bare_step_seconds
-from twin.params import PRESETS
-from twin.plant import MujocoPlant
+from twin.studies.bench import bare_step_seconds
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import MujocoPlant
 from twin.rollout import make_controller, simulate
 
 

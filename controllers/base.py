@@ -1,10 +1,27 @@
 """The controller interface: plain numpy in, q-axis current commands out (no mujoco here).
 
-A controller is an object with ``reset()`` and ``step(t, measurements) -> currents`` (A, shape
-(2,), index 0 = left EMA, 1 = right). It sees only what SPEC Sec. 5 lists as measured.
-Internals worth recording go into ``telemetry`` (name -> float or array), refreshed each step
-with new objects: the loop keeps a reference to each value, so a value must not be updated in
-place afterwards (store a copy or a tuple of a buffer the controller reuses).
+A controller is any object with
+
+* ``reset()``: back to its initial state (called once before every run);
+* ``step(t, y) -> currents``: ``t`` the sample time (s), ``y`` the :class:`Measurements` of
+  this 1 kHz sample; returns the q-axis current commands (A), an array of shape (2,), index
+  0 = left EMA, 1 = right. The drive clips them to +/- ``DesignModel.current_limit_a`` and
+  they are held until the next sample (zero-order hold);
+* optionally ``name`` (str), ``brakes_on`` (True: the rotors are held by their brakes and the
+  currents are ignored, as ``none`` does; default False), ``telemetry`` (name -> float or
+  array, refreshed each step) with ``telemetry_keys`` (name -> width) to have it recorded.
+
+Signs and units (SI): tensions F_cn(i) > 0 pull; dF = F_cn(1) - F_cn(2); a positive current
+turns the rotor positively, which drives the nut and carriage up (d_s > 0) and so tightens
+that rope; ``ema_force_n`` > 0 pushes the carriage up. A rotor holding its carriage must
+supply the screw load torque z_bc z_gb F_ema (N m), i.e. a current of
+``transmission_m_rad * ema_force_n / torque_constant_n_m_a`` per EMA: at rest the drives
+carry the whole rope pull on the carriages, so a controller without this feedforward lets
+the carriages sink. The twin starts each run at the static equilibrium with the rotors held
+by exactly that current.
+
+Telemetry values are kept by reference and unpacked after the run, so a value must not be
+updated in place afterwards (store a copy or a tuple of a buffer the controller reuses).
 """
 
 from __future__ import annotations
@@ -58,6 +75,8 @@ class DesignModel:
 
 
 class Controller(Protocol):
+    """See the module docstring; ``name``, ``brakes_on`` and ``telemetry`` are optional."""
+
     name: str
     brakes_on: bool                  # True: the rotors are held by their brakes (``none``)
     telemetry: dict[str, float | np.ndarray]
@@ -65,3 +84,20 @@ class Controller(Protocol):
     def reset(self) -> None: ...
 
     def step(self, t: float, y: Measurements) -> np.ndarray: ...
+
+
+def check_controller(obj: object) -> None:
+    """TypeError unless ``obj`` has callable ``reset()`` and ``step(t, y)`` and well-formed
+    optional attributes."""
+    for method in ("reset", "step"):
+        if not callable(getattr(obj, method, None)):
+            raise TypeError(f"{type(obj).__name__} has no {method}() method (a controller "
+                            "needs reset() and step(t, measurements) -> currents)")
+    if not isinstance(getattr(obj, "brakes_on", False), bool):
+        raise TypeError("brakes_on must be True or False")
+    keys = getattr(obj, "telemetry_keys", {}) or {}
+    if not isinstance(keys, dict) or not all(
+            isinstance(k, str) and isinstance(w, int) and w >= 1 for k, w in keys.items()):
+        raise TypeError("telemetry_keys must map names to widths >= 1")
+    if keys and not isinstance(getattr(obj, "telemetry", None), dict):
+        raise TypeError("a controller with telemetry_keys needs a telemetry dict")

@@ -2,7 +2,7 @@ import dataclasses
 
 import pytest
 
-from twin.params import PRESETS
+from twin.plant.params import PRESETS
 
 
 @pytest.fixture

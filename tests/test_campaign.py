@@ -12,10 +12,10 @@ import pytest
 
 from controllers import PidGains
 from twin import campaign
-from twin.campaign import CampaignSpec, run_campaign, summarize
-from twin.cli import main
+from twin.studies.campaign import CampaignSpec, run_campaign, summarize
+from twin.io.cli import main
 from twin.errors import BadInput, SimulationDiverged
-from twin.executors import case_seed, make_executor
+from twin.studies.executors import case_seed, make_executor
 
 # 3 s lab runs with the fault window inside the run; four cases of two controllers
 SMALL = CampaignSpec(duration_s=3.0, window_s=1.0, controllers=("pid", "afsmc"),

@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from twin.cli import main
-from twin.outputs import TRACE_COLUMNS
+from twin.io.cli import main
+from twin.io.outputs import TRACE_COLUMNS
 
 CONTRACT_PARAMS = {
     "gravity_m_s2", "rope_segments", "rope_linear_density_kg_m", "rope_ea_n",

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from twin.faults import condition_faults
-from twin.params import PRESETS
+from twin.plant.faults import condition_faults
+from twin.plant.params import PRESETS
 from twin.rollout import make_controller, simulate
-from twin.table2 import PAPER_WINDOWS
+from twin.studies.table2 import PAPER_WINDOWS
 
 
 @pytest.fixture(scope="module")

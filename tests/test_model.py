@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from twin.mjcf import BuildOptions, build_xml
-from twin.params import PRESETS
-from twin.plant import MujocoPlant, choose_timestep, stiffness_and_mass
+from twin.plant.mjcf import BuildOptions, build_xml
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import MujocoPlant, choose_timestep, stiffness_and_mass
 
 
 def _ids(m, kind, *names):
@@ -143,7 +143,7 @@ def test_modes_match_generalized_eigenproblem(lab):
     """transitionFD linearization (drum held, brakes on) against eigh(K, M) of the same model."""
     import scipy.linalg
 
-    from twin.modes import natural_frequencies_hz
+    from twin.plant.modes import natural_frequencies_hz
 
     f = natural_frequencies_hz(lab)
     m = mujoco.MjModel.from_xml_string(build_xml(lab, 1e-4, BuildOptions(True, True)))

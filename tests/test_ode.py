@@ -14,14 +14,14 @@ import pytest
 from controllers.none import NoControl
 from controllers.pid import PidControl, PidGains
 from twin import ode
-from twin.cli import main
-from twin.faults import Fault, condition_faults
-from twin.mjcf import build_xml
-from twin.modes import natural_frequencies_hz
-from twin.params import PRESETS
-from twin.plant import MujocoPlant, stiffness_and_mass
+from twin.io.cli import main
+from twin.plant.faults import Fault, condition_faults
+from twin.plant.mjcf import build_xml
+from twin.plant.modes import natural_frequencies_hz
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import MujocoPlant, stiffness_and_mass
 from twin.rollout import design_model, make_controller, simulate
-from twin.validate import CurrentStep, nrmse
+from twin.studies.validate import CurrentStep, nrmse
 
 HAS_DRIVETRAIN_FRICTION = "drivetrain_friction_n_m" in {
     f.name for f in dataclasses.fields(PRESETS["lab"])}
@@ -235,7 +235,7 @@ def test_friction_regularization_holds_at_breakaway(lab):
     the ODE's stick-slip trace of validate case f must agree: ~0.5 % with the rotor's v_eps =
     F / (ROTOR_FRICTION_RATE J_hs) and its speed atol below v_eps/10, 5 % with the former
     v_eps (1e-5 of the cruise speed at the nut: the rotor crept on after each slip)."""
-    from twin.validate import STICK_SLIP_HZ, STICK_SLIP_OVERDRIVE, STICK_SLIP_S, SineCurrent
+    from twin.studies.validate import STICK_SLIP_HZ, STICK_SLIP_OVERDRIVE, STICK_SLIP_S, SineCurrent
 
     p = lab.replace(rope_segments=1, hoist_distance_m=0.0)
     amp = STICK_SLIP_OVERDRIVE * p.drivetrain_friction_n_m / p.torque_constant_n_m_a

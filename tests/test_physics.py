@@ -8,10 +8,10 @@ import pytest
 from conftest import quiet
 
 from controllers import NoControl, PidControl
-from twin.faults import Fault, condition_faults
-from twin.mjcf import FREE, BuildOptions
-from twin.params import PRESETS
-from twin.plant import MujocoPlant, stiffness_and_mass
+from twin.plant.faults import Fault, condition_faults
+from twin.plant.mjcf import FREE, BuildOptions
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import MujocoPlant, stiffness_and_mass
 from twin.rollout import design_model, simulate
 
 
@@ -62,7 +62,7 @@ def test_energy_conserved_without_damping(name):
     p = dataclasses.replace(
         PRESETS[name], rope_damping_time_s=0.0, ema_damping_n_s_m=0.0, link_damping_n_s_m=0.0,
         guide_damping_n_m_s_rad=0.0, guide_viscous_n_s_m=0.0, motor_damping_n_m_s_rad=0.0)
-    from twin.plant import highest_frequency_rad_s
+    from twin.plant.mujoco_plant import highest_frequency_rad_s
     dt = 2e-3 / highest_frequency_rad_s(dataclasses.replace(p, hoist_distance_m=0.0))
     plant = MujocoPlant(p, dt, BuildOptions(drum_held=True, rotors_held=True))
     eq = plant.solve_equilibrium()

@@ -13,10 +13,10 @@ import controllers
 from controllers.base import Measurements
 from twin import recording
 from twin.errors import BadInput, SimulationDiverged
-from twin.faults import Fault
-from twin.outputs import TRACE_COLUMNS, trace_table
-from twin.params import PRESETS
-from twin.plant import choose_timestep
+from twin.plant.faults import Fault
+from twin.io.outputs import TRACE_COLUMNS, trace_table
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import choose_timestep
 from twin.rollout import FRAME_EVERY, design_model, simulate
 
 LAB = PRESETS["lab"]
@@ -332,7 +332,7 @@ def test_fault_windows_merge_sine_zeros():
 
 
 def test_cli_run_record(tmp_path):
-    from twin.cli import main
+    from twin.io.cli import main
 
     out = tmp_path / "cli.rrd"
     assert main(["run", "--controller", "pid", "--duration", "0.5", "--record", str(out)]) == 0

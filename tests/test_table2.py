@@ -3,7 +3,7 @@
 import json
 
 from twin import table2
-from twin.cli import main
+from twin.io.cli import main
 
 
 def test_table2_json_markdown_and_figures(tmp_path):

@@ -8,7 +8,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 import pytest
 
 from twin import tuning
-from twin.cli import main
+from twin.io.cli import main
 from twin.rollout import make_controller
 
 
@@ -40,7 +40,7 @@ def test_tiny_budget_improves_on_the_starting_point(tmp_path):
     # the stored gains reproduce the scored objective
     out = tmp_path / "gains.json"
     tuning.save({"afodst": res}, "test", out)
-    from controllers.tuned import gains_from_file
+    from twin.gains.store import gains_from_file
     g = gains_from_file("afodst", out)
     assert tuning.objective("afodst", g, tuning.PRESETS["lab"]) == pytest.approx(
         res["objective_rms_n"], rel=1e-12)

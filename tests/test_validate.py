@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from twin import validate
-from twin.params import PRESETS
+from twin.plant.params import PRESETS
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 
-from twin.params import PRESETS
+from twin.plant.params import PRESETS
 from twin.rollout import make_controller, simulate
 
 

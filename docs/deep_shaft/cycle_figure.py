@@ -12,8 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from twin.rollout import make_controller, simulate  # noqa: E402
-from twin.scenario import load  # noqa: E402
-from twin.tuning import preset_scale  # noqa: E402
+from twin.io.scenario import load  # noqa: E402
+from twin.gains.tuning import preset_scale  # noqa: E402
 
 
 def main(out: str = "docs/deep_shaft/cycle.png") -> None:

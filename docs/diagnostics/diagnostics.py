@@ -39,11 +39,11 @@ import numpy as np
 
 from controllers import AfodstControl, dsc
 from twin import ode
-from twin.faults import condition_faults
-from twin.params import PRESETS
-from twin.plant import MujocoPlant
+from twin.plant.faults import condition_faults
+from twin.plant.params import PRESETS
+from twin.plant.mujoco_plant import MujocoPlant
 from twin.rollout import design_model, make_controller, simulate
-from twin.tuning import calibrated_indicator
+from twin.gains.tuning import calibrated_indicator
 
 LAB = PRESETS["lab"]
 _VIRTUAL_SPEEDS = dsc.DynamicSurface.virtual_speeds
@@ -90,7 +90,7 @@ def _creep(args: tuple) -> tuple:
     impedance, seed = args
 
     def stiffer(cls, p, opts=None):
-        from twin.mjcf import FREE
+        from twin.plant.mjcf import FREE
         plant = _FROM_PARAMS(cls, p, FREE if opts is None else opts)
         if impedance:
             for dof in plant.rotor_dof:
@@ -148,7 +148,7 @@ def _deep_allocation(args: tuple[str, int]) -> tuple:
                                 share_weighted_compensation=False)
         r = _afodst(4, seed, g)
     else:
-        from twin.scenario import load
+        from twin.io.scenario import load
         sc = load("scenarios/deep_shaft_cycle.toml")
         p = sc.params()
         g = make_controller("afodst", p, preset=sc.preset).g

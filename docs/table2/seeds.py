@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from twin.table2 import CONDITIONS, CONTROLLERS, run_table2
+from twin.studies.table2 import CONDITIONS, CONTROLLERS, run_table2
 
 
 def main(n: int = 5) -> None:

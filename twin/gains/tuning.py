@@ -17,7 +17,8 @@ the search on the hand design's condition-1 run (no fault information is used,
 :func:`calibrated_indicator`) and kept for every candidate, so the stored gains are the ones
 scored.
 
-Reproduce the stored defaults with ``hoist-twin tune`` (controllers/tuned_gains.json).
+Reproduce the stored defaults with ``hoist-twin tune --output FILE`` (compare with
+``twin/gains/tuned_gains.json``; replacing that file is a maintainer step, twin.gains.store).
 
 Robust tuning (``tune --robust`` and/or ``--scenarios FILE.toml ...``, written only to
 ``--output``: the stored defaults stay the fair condition-1 ones) adds fault scenarios to the
@@ -43,33 +44,24 @@ from typing import Any
 import numpy as np
 from scipy.stats import qmc
 
-from controllers import AfodstControl, AfodstGains, AfsmcControl, AfsmcGains, PidControl, PidGains
-from controllers.tuned import GAINS_FILE  # noqa: E402
-from twin.errors import BadInput, SimulationDiverged
-from twin.faults import Fault
-from twin.outputs import json_value
-from twin.params import PRESETS, PlantParams
-from twin.rollout import design_model, simulate
+from controllers import AfodstGains, registry
+from controllers.lmi import observer_matrix, solve_observer_lmi
+from twin.errors import SimulationDiverged
+from twin.gains.scaling import plant_scale, scaled, with_point
+from twin.gains.store import stored_gains, write_gains_file
+from twin.plant.faults import Fault
+from twin.plant.params import PRESETS, PlantParams, design_model
+from twin.plant.profile import hoist_distance
+from twin.sim.metrics import json_value
+from twin.sim.runner import run
 
 TUNING_SEED = 1
 DEFAULT_BUDGET = 64   # a power of two keeps the Sobol sample balanced
 
-# name -> (dataclass path, low, high); log-uniform
-SPACES: dict[str, dict[str, tuple[float, float]]] = {
-    "pid": {"kp_tension": (0.5, 50.0), "ki_tension": (2.0, 500.0),
-            "kd_tension": (1e-4, 0.2), "speed_bandwidth_hz": (10.0, 150.0)},
-    "afsmc": {"k_af": (0.5, 50.0), "surface_lambda": (1.0, 100.0),
-              "gamma": (0.1, 100.0), "speed_bandwidth_hz": (10.0, 150.0)},
-    "afodst": {"dsc.sigma1": (5.0, 500.0), "dsc.sigma2": (50.0, 2000.0),
-               "dsc.filter_time_s": (5e-4, 2e-2), "dsc.chi_a": (1.0, 500.0)},
-}
 
-
-def _set(gains: Any, path: str, value: float) -> Any:
-    head, _, rest = path.partition(".")
-    if rest:
-        return dataclasses.replace(gains, **{head: _set(getattr(gains, head), rest, value)})
-    return dataclasses.replace(gains, **{head: value})
+def space(name: str) -> dict[str, tuple[float, float]]:
+    """The log-uniform search box of ``name`` (the registry's)."""
+    return dict(registry.get(name).search_space)
 
 
 _LMI_W: dict[str, Any] = {}
@@ -78,11 +70,11 @@ _LMI_W: dict[str, Any] = {}
 def base_gains(name: str) -> Any:
     """The hand design: the starting point of the search box. For AFODST the observer's W of
     the Theorem-1 LMI is solved once here (the observer gains are not tuned)."""
-    if name != "afodst":
-        return {"pid": PidGains, "afsmc": AfsmcGains}[name]()
+    spec = registry.get(name)
+    if not isinstance(spec.gains_type, type) or spec.gains_type is not AfodstGains:
+        return spec.gains_type()
     g = AfodstGains()
     if "w" not in _LMI_W:
-        from controllers.lmi import observer_matrix, solve_observer_lmi
         p = PRESETS["lab"]
         a = observer_matrix(p.motor_inertia_kg_m2, p.motor_damping_n_m_s_rad)
         _LMI_W["w"] = solve_observer_lmi(a, np.array(g.observer.alpha), g.observer.sigma)
@@ -90,8 +82,7 @@ def base_gains(name: str) -> Any:
 
 
 def build(name: str, p: PlantParams, gains: Any):
-    cls = {"pid": PidControl, "afsmc": AfsmcControl, "afodst": AfodstControl}[name]
-    return cls(design_model(p), gains)
+    return registry.get(name).build(design_model(p), gains)
 
 
 GAIN_MARGIN_FACTORS = (1.0, 0.5, 2.0)
@@ -123,7 +114,7 @@ ROBUST_SCENARIOS = (
 def scenarios_from_files(paths: list[str], preset: str) -> tuple[FaultScenario, ...]:
     """Fault scenarios from scenario TOML files (their faults, paper condition, duration and
     plant overrides; controller, plant and seed are the tuner's)."""
-    from twin.scenario import load
+    from twin.io.scenario import load
     out = []
     for path in paths:
         try:
@@ -153,7 +144,7 @@ def objective(name: str, gains: Any, p: PlantParams, seed: int = TUNING_SEED,
     worst = 0.0
     for plant, faults, duration in runs:
         try:
-            r = simulate(plant, build(name, p, gains), faults, duration, seed)
+            r = run(plant, build(name, p, gains), faults, duration, seed)
         except (SimulationDiverged, ValueError, FloatingPointError):
             return math.inf
         m = r.metrics()
@@ -200,22 +191,16 @@ def calibrated_indicator(gains: AfodstGains, p: PlantParams,
     tau = gains.observer.indicator_time_s
     if not tau > 0:
         raise ValueError("the calibrated indicator needs indicator_time_s > 0")
-    r = simulate(p, build("afodst", p, gains), [], duration_s, TUNING_SEED)
+    r = run(p, build("afodst", p, gains), [], duration_s, TUNING_SEED)
     band = float(np.quantile(np.abs(r.telemetry["fault_estimate"][2000:]), INDICATOR_QUANTILE))
     observer = dataclasses.replace(gains.observer, indicator_deadband=band)
     return dataclasses.replace(gains, observer=observer,
                                indicator_ref=MEDIUM_FAULT_FRACTION * tau * band)
 
 
-def _with_point(base: Any, point: dict[str, float]) -> Any:
-    for path, value in point.items():
-        base = _set(base, path, value)
-    return base
-
-
 def _evaluate(args: tuple[str, Any, dict, Objective]) -> float:
     name, base, point, spec = args
-    return spec(name, _with_point(base, point))
+    return spec(name, with_point(base, point))
 
 
 def _score_all(fn: Callable[[Any], float], jobs: list, executor: Executor | None,
@@ -236,13 +221,13 @@ def _score_all(fn: Callable[[Any], float], jobs: list, executor: Executor | None
 
 
 def candidates(name: str, budget: int, seed: int = 0) -> list[dict[str, float]]:
-    space = SPACES[name]
-    sobol = qmc.Sobol(d=len(space), scramble=True, seed=seed)
+    box = space(name)
+    sobol = qmc.Sobol(d=len(box), scramble=True, seed=seed)
     u = sobol.random(budget)
     out = []
     for row in u:
         point = {}
-        for x, (path, (lo, hi)) in zip(row, space.items(), strict=True):
+        for x, (path, (lo, hi)) in zip(row, box.items(), strict=True):
             point[path] = float(math.exp(math.log(lo) + x * (math.log(hi) - math.log(lo))))
         out.append(point)
     return out
@@ -255,7 +240,7 @@ class _LogObjective:
         self.name, self.base, self.spec = name, base, spec
 
     def __call__(self, x: np.ndarray) -> float:
-        point = {path: float(math.exp(v)) for path, v in zip(SPACES[self.name], x, strict=True)}
+        point = {path: float(math.exp(v)) for path, v in zip(space(self.name), x, strict=True)}
         score = _evaluate((self.name, self.base, point, self.spec))
         return score if math.isfinite(score) else 1e6     # DE needs finite values
 
@@ -267,9 +252,9 @@ def tune_de(name: str, base: Any, budget: int, spec: Objective, executor: Execut
     initial population counts), no polishing: ``budget`` evaluations at most."""
     from scipy.optimize import differential_evolution
 
-    space = SPACES[name]
-    bounds = [(math.log(lo), math.log(hi)) for lo, hi in space.values()]
-    pop = 2 * len(space)
+    box = space(name)
+    bounds = [(math.log(lo), math.log(hi)) for lo, hi in box.values()]
+    pop = 2 * len(box)
     generations = max(0, budget // pop - 1)
     own = executor is None
     ex = executor or ProcessPoolExecutor(max_workers=2)
@@ -288,7 +273,7 @@ def tune_de(name: str, base: Any, budget: int, spec: Objective, executor: Execut
     finally:
         if own:
             ex.shutdown()
-    point = {path: float(math.exp(v)) for path, v in zip(space, res.x, strict=True)}
+    point = {path: float(math.exp(v)) for path, v in zip(box, res.x, strict=True)}
     score = float(res.fun) if res.fun < 1e6 else math.inf
     return point, score, int(res.nfev)
 
@@ -321,7 +306,7 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
         evaluations, finite = len(points), int(np.isfinite(scores).sum())
     if not score < start:                   # never return worse than the starting point
         point, score = {}, start
-    gains = _with_point(base, point)
+    gains = with_point(base, point)
     if spec != Objective(spec.preset):
         result["objective"] = spec.describe()
     result.update({"method": method, "objective_rms_n": score, "start_objective_rms_n": start,
@@ -330,44 +315,11 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
     return result
 
 
-# Other plants: the gains tuned on the lab rig are scaled, not re-tuned (a deep-shaft rollout
-# costs ~100x a lab one). The speed loops are designed from J_hs and K_t and stay; the tension
-# loop is time-scaled by s, the lowest natural frequency (drum held, brakes on) relative to the
-# lab rig's: its transfer function maps as s C_lab(j omega / s) (its output is a speed command,
-# a rate), so below, the exponent of s per parameter: proportional gains and rates x s,
-# integral gains x s^2, derivative gains x 1 and the loop's own time constants x 1/s.
-TENSION_LOOP_POWERS = {
-    "pid": {"kp_tension": 1, "ki_tension": 2, "derivative_filter_s": -1},
-    "afsmc": {"k_af": 1, "surface_lambda": 1, "gamma": 2, "eta": 1},
-    "afodst": {"dsc.sigma1": 1, "dsc.eta1": 1, "dsc.varpi1": 1, "dsc.rho1": 1},
-}
-
-
-def _get(gains: Any, path: str) -> float:
-    for part in path.split("."):
-        gains = getattr(gains, part)
-    return gains
-
-
-def scaled(name: str, gains: Any, factor: float) -> Any:
-    """``gains`` with the tension-loop rates scaled for a plant ``factor`` times slower/faster."""
-    for path, power in TENSION_LOOP_POWERS.get(name, {}).items():
-        gains = _set(gains, path, _get(gains, path) * factor**power)
-    return gains
-
-
-def plant_scale(p: PlantParams) -> float:
-    """Lowest natural frequency of ``p`` over that of the lab rig."""
-    from twin.modes import natural_frequencies_hz
-    return float(natural_frequencies_hz(p)[0] / natural_frequencies_hz(PRESETS["lab"])[0])
-
-
 PRESET_BUDGET = 8
 
 
 def hoist_cycle_s(p: PlantParams) -> float:
     """Length of the preset's hoisting profile plus 2 s of settling, s."""
-    from twin.profile import hoist_distance
     t = np.arange(0.0, 10_000.0, 0.1)
     _, v, _ = hoist_distance(p, t)
     moving = t[v > 0]
@@ -378,8 +330,8 @@ def _evaluate_scale(args: tuple[str, Any, float, str]) -> float:
     name, gains, factor, preset = args
     p = PRESETS[preset]
     try:
-        r = simulate(p, build(name, p, scaled(name, gains, factor)), [], hoist_cycle_s(p),
-                     TUNING_SEED)
+        r = run(p, build(name, p, scaled(name, gains, factor)), [], hoist_cycle_s(p),
+                TUNING_SEED)
     except (SimulationDiverged, ValueError, FloatingPointError):
         return math.inf
     m = r.metrics()
@@ -394,10 +346,8 @@ def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
     from 1/3 to 300 times it, each scored by the rms of dF over one no-fault hoisting cycle
     (condition 1 only; a run leaving the band scores infinity). A full re-tune of every gain
     on a 100 s deep-shaft cycle would cost ~45 min per controller."""
-    from controllers.tuned import load_gains
-
     p = PRESETS[preset]
-    gains = load_gains(name) or base_gains(name)
+    gains = stored_gains(name) or base_gains(name)
     s0 = plant_scale(p)
     u = qmc.Sobol(d=1, scramble=True, seed=0).random(budget)[:, 0]
     factors = [s0] + [float(s0 * 10 ** (math.log10(1 / 3) + x * math.log10(900))) for x in u]
@@ -417,33 +367,14 @@ def _entries(results: dict[str, dict], command: str) -> dict[str, dict]:
 
 
 def save_preset_scale(preset: str, results: dict[str, dict], command: str,
-                      path: Path = GAINS_FILE) -> None:
-    data = json.loads(path.read_text()) if path.exists() else {"controllers": {}}
-    table = data.setdefault("presets", {}).setdefault(preset, {})
-    table.update(_entries(results, command))
-    path.write_text(json.dumps(data, indent=2) + "\n")
-    from controllers.tuned import _stored_presets
-    _stored_presets.cache_clear()
+                      path: str | Path) -> None:
+    """Store tension-loop scale factors for ``preset`` in the gains file ``path``."""
+    write_gains_file(path, {}, presets={preset: _entries(results, command)})
 
 
-def preset_scale(name: str, preset: str, p: PlantParams) -> float:
-    """The stored scale factor for ``name`` on ``preset``, else the frequency-ratio rule."""
-    from controllers.tuned import _stored_presets
-    entry = _stored_presets().get(preset, {}).get(name)
-    return float(entry["scale"]) if entry else plant_scale(p)
-
-
-def save(results: dict[str, dict], command: str, path: Path = GAINS_FILE) -> None:
-    """Store tuned gains (merged with those of other controllers already in ``path``), each
-    with the command that produced it. ``run --gains FILE`` reads the same format."""
-    results = _entries(results, command)
-    data = {"method": __doc__.split("\n\n")[1].replace("\n", " "),
-            "tuning_seed": TUNING_SEED, "controllers": results}
-    if path.exists():
-        previous = json.loads(path.read_text())
-        data["controllers"] = {**previous.get("controllers", {}), **results}
-        if "presets" in previous:
-            data["presets"] = previous["presets"]
-    path.write_text(json.dumps(data, indent=2) + "\n")
-    from controllers.tuned import _stored
-    _stored.cache_clear()
+def save(results: dict[str, dict], command: str, path: str | Path) -> None:
+    """Store tuned gains in the gains file ``path`` (merged with other controllers' entries
+    already there), each with the command that produced it. ``run --gains FILE`` reads it."""
+    write_gains_file(path, _entries(results, command),
+                     header={"method": __doc__.split("\n\n")[1].replace("\n", " "),
+                             "tuning_seed": TUNING_SEED})

@@ -43,11 +43,11 @@ import rerun.blueprint as rrb
 from rerun.error_utils import catch_and_log_exceptions
 
 from twin.errors import BadInput
-from twin.metrics import REGULATION_LIMIT
-from twin.mjcf import SIDES, catenary_segments
-from twin.params import PlantParams
-from twin.plant import MujocoPlant, choose_timestep
-from twin.rollout import FRAME_EVERY, Rollout
+from twin.sim.metrics import REGULATION_LIMIT
+from twin.plant.mjcf import SIDES, catenary_segments
+from twin.plant.params import PlantParams
+from twin.plant.mujoco_plant import MujocoPlant, choose_timestep
+from twin.sim.rollout import FRAME_EVERY, Rollout
 
 TIMELINE = "sim_time"
 APPLICATION_ID = "hoist-twin"
@@ -438,6 +438,23 @@ def write_recording(rollout: Rollout, path: str | os.PathLike, params: PlantPara
     k = default_exaggeration(rollout) if exaggeration is None else float(exaggeration)
     run = _Run(_run_title(rollout.meta), "", rollout, error, signal_series(rollout), None)
     _write(path, [run], params, k, APPLICATION_ID, run.name)
+
+
+def record(rollout: Rollout, path: str | os.PathLike, *, error: str | None = None,
+           exaggeration: float | None = None) -> None:
+    """Write ``rollout`` as a rerun recording at ``path`` (open it with ``rerun PATH``), with
+    the parameter set it ran on.
+
+    >>> import twin, tempfile, os
+    >>> r = twin.simulate(twin.preset("lab"), "pid", duration_s=0.2)
+    >>> path = os.path.join(tempfile.mkdtemp(), "run.rrd")
+    >>> twin.record(r, path); os.path.getsize(path) > 0
+    True
+    """
+    if rollout.params is None:
+        raise BadInput("rollout", "has no parameter set (made outside twin.simulate?); use "
+                                  "write_recording(rollout, path, params)")
+    write_recording(rollout, path, rollout.params, error, exaggeration=exaggeration)
 
 
 def write_comparison(rollouts: Mapping[str, Rollout], path: str | os.PathLike,

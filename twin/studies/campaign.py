@@ -4,7 +4,7 @@ x conveyance load, for each controller, run on any ``concurrent.futures.Executor
 Each case injects one fault of a fixed window length (``window_s``) starting at its onset, on
 one EMA, into a run of ``duration_s`` seconds of the preset's hoisting profile; the load scales
 the preset's ``skip_mass_kg`` (conveyance plus payload). A case's seed comes from the campaign
-seed and the case's identity alone (:func:`twin.executors.case_seed`), so a case gives the same
+seed and the case's identity alone (:func:`twin.studies.executors.case_seed`), so a case gives the same
 numbers on a process pool, on a Dask cluster, alone or in any grid.
 
 The table has one row per case. Rows are appended and flushed as cases finish, so an
@@ -15,7 +15,6 @@ default when the file exists) runs only the missing cases. A diverged rollout is
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import hashlib
@@ -23,7 +22,6 @@ import io
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor, Future, as_completed
@@ -31,15 +29,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from controllers import registry
 from twin.errors import BadInput, SimulationDiverged
-from twin.executors import SIMULATION_LOCK, case_seed, make_executor
-from twin.faults import ACTUATORS, KINDS, Fault
-from twin.metrics import REGULATION_LIMIT
-from twin.params import PRESETS
+from twin.gains.factory import make_controller
+from twin.plant.faults import ACTUATORS, KINDS, Fault
+from twin.plant.params import PRESETS, design_model
+from twin.sim.metrics import REGULATION_LIMIT, json_value
+from twin.sim.runner import run
+from twin.studies.executors import case_seed
 
-CONTROLLER_CHOICES = ("none", "pid", "afsmc", "afodst")
-DEFAULT_CONTROLLERS = ("pid", "afsmc", "afodst")
-# per kind, in its valid range (twin.faults): efficiency z_mulf [0, 1] (the paper's conditions
+DEFAULT_CONTROLLERS = registry.tuned_names()
+# per kind, in its valid range (twin.plant.faults): efficiency z_mulf [0, 1] (the paper's conditions
 # 2-4 use 0.3, 0.6, 1.0), resistance z_addf in N m (the paper's 0.1), transmission loss
 # [0, 1); stuck has no magnitude.
 DEFAULT_MAGNITUDES: dict[str, tuple[float, ...]] = {
@@ -140,11 +140,12 @@ class CampaignSpec:
                 raise BadInput(flag, "needs at least one value")
             if len(set(values)) != len(values):
                 raise BadInput(flag, f"lists a value twice ({', '.join(map(str, values))})")
-        for flag, values, allowed in (("--controllers", self.controllers, CONTROLLER_CHOICES),
+        for flag, values, allowed in (("--controllers", self.controllers, registry.names()),
                                       ("--kinds", self.kinds, KINDS),
                                       ("--sides", self.sides, ACTUATORS)):
             for v in values:
-                if v not in allowed:
+                if v not in allowed and not (flag == "--controllers" and
+                                             registry.is_import_path(v)):
                     raise BadInput(flag, f"{v!r} is not one of {', '.join(allowed)}")
         for t in self.onsets_s:
             if not (math.isfinite(t) and 0 <= t and t + self.window_s <= self.duration_s):
@@ -182,10 +183,11 @@ def resolve_gains(spec: CampaignSpec, gains_file: str | None = None) -> dict[str
     ``gains_file``, as ``run --gains`` reads it, else the stored tuned gains, else the hand
     design; None for ``none``). They travel with every task, so all cases use the same gains
     wherever they run, even if the gains file changes or differs on a worker."""
-    from twin.rollout import make_controller
-
-    return {c: getattr(make_controller(c, PRESETS[spec.preset], gains_file,
-                                       preset=spec.preset), "g", None)
+    def tuned(c: str) -> bool:
+        return not registry.is_import_path(c) and registry.get(c).tuned
+    return {c: getattr(make_controller(c, PRESETS[spec.preset],
+                                       gains_file if tuned(c) else None, field="--controllers",
+                                       gains_field="--gains"), "g", None)
             for c in spec.controllers}
 
 
@@ -203,9 +205,6 @@ Task = tuple[CampaignSpec, Case, Any]
 
 def run_case(task: Task) -> dict[str, Any]:
     """Run one case (in a worker) with the given gains and return its table row."""
-    from controllers import CONTROLLERS
-    from twin.rollout import design_model, make_controller, simulate
-
     spec, case, gains = task
     base = PRESETS[spec.preset]
     p = base.replace(skip_mass_kg=base.skip_mass_kg * case.load_factor) \
@@ -213,15 +212,14 @@ def run_case(task: Task) -> dict[str, Any]:
     seed = spec.seed_of(case)
     row = _row_head(spec, case, seed, p.skip_mass_kg, gains_id(gains))
     t0 = time.perf_counter()
-    with SIMULATION_LOCK:
-        try:
-            controller = make_controller(case.controller, p) if gains is None else \
-                CONTROLLERS[case.controller](design_model(p), gains)
-            r = simulate(p, controller, [spec.fault(case)], spec.duration_s, seed)
-            row.update(r.metrics())
-        except (SimulationDiverged, ArithmeticError) as e:
-            row.update({m: math.nan for m in METRICS}, within_regulation=False,
-                       error=str(e) or type(e).__name__)
+    try:
+        controller = make_controller(case.controller, p) if gains is None else \
+            registry.build(case.controller, design_model(p), gains)
+        r = run(p, controller, [spec.fault(case)], spec.duration_s, seed)
+        row.update(r.metrics())
+    except (SimulationDiverged, ArithmeticError) as e:
+        row.update({m: math.nan for m in METRICS}, within_regulation=False,
+                   error=str(e) or type(e).__name__)
     row["wall_s"] = time.perf_counter() - t0
     return row
 
@@ -411,8 +409,18 @@ def summary_text(summary: dict[str, dict[str, Any]]) -> str:
 
 
 def _json_row(row: dict[str, Any]) -> dict[str, Any]:
-    from twin.outputs import json_value
     return {c: json_value(row[c]) for c in COLUMNS}
+
+
+def to_json(spec: CampaignSpec, gains: dict[str, Any], rows: list[dict[str, Any]],
+            summary: dict[str, dict[str, Any]], wall_s: float) -> dict[str, Any]:
+    """The campaign's ``--json`` document: grid, gains, summary and rows (JSON-safe)."""
+    return {"campaign": {**spec.describe(), "gains": {
+                c: {"gains_id": gains_id(g), "gains": dataclasses.asdict(g)
+                    if dataclasses.is_dataclass(g) else None} for c, g in gains.items()}},
+            "summary": {c: {k: json_value(v) for k, v in d.items()}
+                        for c, d in summary.items()},
+            "rows": [_json_row(r) for r in rows], "wall_s": wall_s}
 
 
 def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path) -> list[str]:
@@ -473,150 +481,3 @@ def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path)
             fig.savefig(paths[-1], dpi=110)
             plt.close(fig)
     return paths
-
-
-# --- command line ---------------------------------------------------------------------------
-
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Register ``hoist-twin campaign`` on the CLI's subparsers."""
-    ca = subparsers.add_parser(
-        "campaign", help="fault campaign: kind x side x magnitude x onset x load per controller",
-        description="One single-fault rollout per case of fault kind x side x magnitude x "
-                    "onset x load, for each controller: a table (CSV as cases finish, JSON), "
-                    "heat maps and the fraction of cases each controller keeps within the "
-                    "10 % band. Rerunning on the same CSV runs only the missing cases.")
-    ca.add_argument("--preset", choices=tuple(PRESETS), default="lab",
-                    help="parameter preset (default %(default)s)")
-    ca.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="LIST",
-                    help=f"comma-separated, of {', '.join(CONTROLLER_CHOICES)} "
-                         "(default %(default)s)")
-    ca.add_argument("--kinds", default=",".join(KINDS), metavar="LIST",
-                    help="fault kinds (default %(default)s)")
-    ca.add_argument("--sides", default=",".join(ACTUATORS), metavar="LIST",
-                    help="faulty EMA (default %(default)s)")
-    ca.add_argument("--magnitudes", action="append", metavar="[KIND=]LIST",
-                    help="magnitudes of one kind (KIND=v1,v2; repeatable) or, without KIND, "
-                         "of every kind but stuck; default " + "; ".join(
-                             f"{k}={','.join(f'{m:g}' for m in v)}"
-                             for k, v in DEFAULT_MAGNITUDES.items() if k != "stuck"))
-    ca.add_argument("--onsets", default=",".join(f"{t:g}" for t in DEFAULT_ONSETS),
-                    metavar="LIST", help="fault start times, s (default %(default)s)")
-    ca.add_argument("--loads", default=",".join(f"{w:g}" for w in DEFAULT_LOADS),
-                    metavar="LIST", help="conveyance load as factors of the preset's "
-                                         "skip_mass_kg (default %(default)s)")
-    ca.add_argument("--window", type=float, default=DEFAULT_WINDOW_S, metavar="S",
-                    help="fault window length, s (default %(default)s)")
-    ca.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, metavar="S",
-                    help="run length, s (default %(default)s)")
-    ca.add_argument("--seed", type=int, default=0, metavar="N",
-                    help="campaign seed; each case's seed derives from it and the case")
-    ca.add_argument("--gains", metavar="FILE.json",
-                    help="controller gains (tune --output), for every listed controller; "
-                         "used as given (not scaled to a preset other than lab)")
-    ca.add_argument("--workers", type=int, default=2, metavar="N",
-                    help="local worker processes, or LocalCluster workers (default 2)")
-    ca.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                    help="run on this Dask scheduler (pip install 'hoist-twin[dask]'); "
-                         "'local-cluster' starts one in-process")
-    ca.add_argument("--csv", default=DEFAULT_CSV, metavar="OUT.csv",
-                    help="the table, written as cases finish (default %(default)s)")
-    ca.add_argument("--json", metavar="OUT.json", help="table and summary ('-' = stdout)")
-    ca.add_argument("--figures", metavar="DIR", help="heat-map PNGs of the max ratio")
-    ca.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
-                    help="reuse the finished cases found in --csv (default: yes)")
-    return ca
-
-
-def _names(flag: str, text: str) -> tuple[str, ...]:
-    items = tuple(s.strip() for s in text.split(","))
-    if any(not s for s in items):
-        raise BadInput(flag, f"expected a comma-separated list (got {text!r})")
-    return items
-
-
-def _numbers(flag: str, text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(s) for s in _names(flag, text))
-    except ValueError:
-        raise BadInput(flag, f"expected comma-separated numbers (got {text!r})") from None
-
-
-def _magnitudes(given: list[str] | None, kinds: tuple[str, ...]) -> dict[str, tuple[float, ...]]:
-    mags = dict(DEFAULT_MAGNITUDES)
-    for item in given or ():
-        kind, sep, values = item.rpartition("=")
-        if not sep:
-            for k in kinds:
-                if k != "stuck":
-                    mags[k] = _numbers("--magnitudes", values)
-            continue
-        kind = kind.strip()
-        if kind not in KINDS:
-            raise BadInput("--magnitudes", f"{kind!r} is not one of {', '.join(KINDS)}")
-        if kind not in kinds:
-            raise BadInput("--magnitudes", f"kind {kind} is not in --kinds")
-        if kind == "stuck":
-            raise BadInput("--magnitudes", "stuck has no magnitude")
-        mags[kind] = _numbers("--magnitudes", values)
-    return mags
-
-
-def spec_from_args(args: argparse.Namespace) -> CampaignSpec:
-    kinds = _names("--kinds", args.kinds)
-    spec = CampaignSpec(
-        preset=args.preset, duration_s=args.duration, window_s=args.window, seed=args.seed,
-        controllers=_names("--controllers", args.controllers), kinds=kinds,
-        sides=_names("--sides", args.sides), magnitudes=_magnitudes(args.magnitudes, kinds),
-        onsets_s=_numbers("--onsets", args.onsets), loads=_numbers("--loads", args.loads))
-    spec.validate()
-    return spec
-
-
-def cmd_campaign(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from twin import outputs
-
-    spec = spec_from_args(args)
-    if args.json and args.json != "-" and Path(args.json).resolve() == \
-            Path(args.csv).resolve():
-        raise BadInput("--json", "must not be the --csv file")
-    n = len(spec.cases())
-    t0 = time.perf_counter()
-    gains = resolve_gains(spec, args.gains)
-    ex = make_executor(args.scheduler, args.workers)
-    reused: list[int] = []
-
-    def progress(k: int, total: int) -> None:
-        if not reused:
-            reused.append(k)          # the first call counts the cases found in the CSV
-        bar.update(k)
-
-    try:
-        with tqdm(total=n, desc="campaign", unit="case", file=sys.stderr) as bar:
-            rows = run_campaign(spec, ex, args.csv, resume=args.resume, progress=progress,
-                                note=lambda s: tqdm.write(s, file=sys.stderr), gains=gains)
-    except BaseException:
-        ex.shutdown(wait=False, cancel_futures=True)     # finished rows are in the CSV
-        raise
-    ex.shutdown()
-    wall = time.perf_counter() - t0
-    summary = summarize(rows)
-    if args.json:
-        outputs.write_json({"campaign": {**spec.describe(), "gains": {
-                                c: {"gains_id": gains_id(g), "gains": dataclasses.asdict(g)
-                                    if dataclasses.is_dataclass(g) else None}
-                                for c, g in gains.items()}},
-                            "summary": {c: {k: outputs.json_value(v) for k, v in d.items()}
-                                        for c, d in summary.items()},
-                            "rows": [_json_row(r) for r in rows], "wall_s": wall},
-                           args.json)
-    human = sys.stderr if args.json == "-" else sys.stdout
-    print(f"{n} cases ({spec.preset}, {spec.duration_s:g} s runs, {spec.window_s:g} s fault "
-          f"windows): {n - reused[0]} run in {wall:.1f} s, {reused[0]} found in {args.csv}",
-          file=human)
-    print(summary_text(summary), file=human)
-    if args.figures:
-        for path in figures(rows, spec, args.figures):
-            print(f"wrote {path}", file=sys.stderr)
-    return 0

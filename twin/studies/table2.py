@@ -11,11 +11,14 @@ from typing import Any
 
 import numpy as np
 
-from twin.faults import PAPER_WINDOWS, condition_faults
-from twin.params import PRESETS
-from twin.rollout import Rollout, make_controller, simulate
+from controllers import registry
+from twin.gains.factory import make_controller
+from twin.plant.faults import PAPER_WINDOWS, condition_faults
+from twin.plant.params import PRESETS
+from twin.sim.rollout import Rollout
+from twin.sim.runner import run
 
-CONTROLLERS = ("pid", "afsmc", "afodst")
+CONTROLLERS = registry.tuned_names()
 CONDITIONS = (1, 2, 3, 4)
 # paper Table 2 (N): condition -> controller -> ("RMSE" [a root-sum-square], MAE [maximum])
 PAPER = {1: {"afsmc": (20.062, 0.927), "afodst": (18.171, 0.833)},
@@ -28,10 +31,8 @@ PAPER_MAX_RATIO_NO_FAULT = {"afsmc": 0.0522, "afodst": 0.0474}
 def _one(args: tuple[str, int, int, float]) -> Rollout:
     name, condition, seed, duration = args
     p = PRESETS["lab"]
-    meta = {"preset": "lab", "controller": name, "plant": "mujoco", "condition": condition,
-            "seed": seed, "duration_s": duration, "control_period_s": p.control_period_s}
-    return simulate(p, make_controller(name, p), condition_faults(condition, duration),
-                    duration, seed, meta)
+    return run(p, make_controller(name, p), condition_faults(condition, duration), duration,
+               seed, meta={"condition": condition})
 
 
 def run_table2(seed: int = 0, duration_s: float = 12.0, workers: int = 2,

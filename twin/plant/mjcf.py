@@ -34,7 +34,7 @@ import math
 from collections import defaultdict
 from dataclasses import dataclass
 
-from twin.params import PlantParams
+from twin.plant.params import PlantParams
 
 SIDES = ("left", "right")
 PLACEHOLDER_MASS_KG = 1e-9   # MuJoCo needs a positive body mass; these bodies carry none.

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from controllers.base import DesignModel
 from twin.errors import BadInput
 
 
@@ -120,6 +121,9 @@ class PlantParams:
     tension_noise_n: float = _f(0.0, "A: rms load-cell noise (off by default)", strict=False)
     encoder_counts_per_rev: int = _i(0, "A: encoder quantization, 0 = ideal")
 
+    # --- not a physical parameter: the preset these values started from -------------------
+    preset_name: str = field(default="lab", metadata={"meta": True})
+
     # ------------------------------------------------------------------------------------
     @property
     def sin_qx(self) -> float:
@@ -147,10 +151,12 @@ class PlantParams:
         return resolve_overrides(self, changes, prefix="")
 
     def as_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The physical parameters by name (what ``hoist-twin params`` prints)."""
+        return {name: getattr(self, name) for name in FIELDS}
 
 
 DEEP_SHAFT = PlantParams(
+    preset_name="deep-shaft",
     rope_segments=16,
     timestep_s=0.0,
     rope_linear_density_kg_m=7.5,        # issue: a 45 mm rope weighs ~7-8 kg/m
@@ -202,15 +208,40 @@ DEEP_SHAFT = PlantParams(
 
 PRESETS: dict[str, PlantParams] = {"lab": PlantParams(), "deep-shaft": DEEP_SHAFT}
 
-FIELDS = {f.name: f for f in dataclasses.fields(PlantParams)}
+FIELDS = {f.name: f for f in dataclasses.fields(PlantParams) if not f.metadata.get("meta")}
 
 
-def preset(name: str) -> PlantParams:
-    try:
-        return PRESETS[name]
-    except KeyError:
+def preset(name: str, **overrides: Any) -> PlantParams:
+    """The parameter set of preset ``name`` (``lab`` or ``deep-shaft``) with ``overrides``
+    (any field by name, validated as in a scenario's ``[plant_overrides]``).
+
+    >>> p = preset("lab", load_offset_m=0.002)
+    >>> p.skip_mass_kg, p.load_offset_m
+    (3.62, 0.002)
+    """
+    if not isinstance(name, str) or name not in PRESETS:
         raise BadInput("preset", f"unknown preset {name!r} (choose from "
-                                 f"{', '.join(PRESETS)})") from None
+                                 f"{', '.join(PRESETS)})")
+    base = PRESETS[name]
+    return resolve_overrides(base, overrides, prefix="") if overrides else base
+
+
+def design_model(p: PlantParams) -> DesignModel:
+    """The nominal numbers a controller is designed with (``controllers.DesignModel``), from
+    the parameter set: the designer's model, not the plant's truth under faults.
+
+    >>> design_model(preset("lab")).torque_constant_n_m_a
+    1.92
+    """
+    return DesignModel(
+        torque_constant_n_m_a=p.torque_constant_n_m_a,
+        motor_inertia_kg_m2=p.motor_inertia_kg_m2,
+        motor_damping_n_m_s_rad=p.motor_damping_n_m_s_rad,
+        transmission_m_rad=p.transmission_m_rad,
+        ema_stiffness_n_m=p.ema_stiffness_n_m,
+        sin_qx=p.sin_qx,
+        current_limit_a=p.current_limit_a,
+        sample_period_s=p.control_period_s)
 
 
 def _check_value(name: str, value: Any, key: str) -> Any:

@@ -1,7 +1,7 @@
 """The analytic plant: SPEC Sec. 2-4 as ``M(l) q'' + C(l) q' + K(l) q = F(t)``, integrated
-between controller samples. The independent reference for the MuJoCo twin (``twin.validate``).
+between controller samples. The independent reference for the MuJoCo twin (``twin.studies.validate``).
 
-Built from the same :class:`~twin.params.PlantParams` as the MJCF, never from the MJCF itself.
+Built from the same :class:`~twin.plant.params.PlantParams` as the MJCF, never from the MJCF itself.
 
 Derivation. The mass, damping and stiffness matrices are the Hessians of SPEC's energy
 quadratic forms, accumulated term by term in code (:class:`QuadraticForm`); nothing is typed
@@ -85,7 +85,7 @@ friction (LSODA) 11-15 s. All single-threaded (:func:`single_threaded_blas`).
 The ODE coordinates are ordered and named as the MJCF's ``qpos`` (``drum_hinge``, per side
 carriage, sheave, rope end, vertical then catenary nodes, rotor; ``skip_slide``,
 ``skip_roll``), so ``Rollout.frame_qpos`` holds the same quantities for either plant.
-Measurements, records and faults follow ``twin.rollout.SampledLoop`` sample by sample; the same
+Measurements, records and faults follow ``twin.sim.loop.SampledLoop`` sample by sample; the same
 seed gives the same winding disturbance and sensor noise as the MuJoCo run.
 """
 
@@ -95,21 +95,21 @@ import contextlib
 import ctypes
 import math
 import time
-from collections.abc import Iterable, Iterator
+import threading
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.integrate
 import scipy.linalg
 
-from controllers.base import Controller, Measurements
+from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
-from twin.faults import Fault, FaultSchedule
-from twin.mjcf import SIDES, catenary_segments, drum_servo_gains
-from twin.params import PlantParams
-from twin.plant import Equilibrium
-from twin.profile import DrumSchedule
-from twin.rollout import BLOWUP_FACTOR, FRAME_EVERY, Rollout, empty_rollout
+from twin.plant.base import Equilibrium
+from twin.plant.faults import FaultSchedule
+from twin.plant.mjcf import SIDES, catenary_segments, drum_servo_gains
+from twin.plant.params import PlantParams
+from twin.plant.profile import DrumSchedule
 
 METHODS = ("expm", "Radau", "BDF", "LSODA")
 RTOL = 1e-8
@@ -124,12 +124,11 @@ _BLAS_THREADS = (("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_t
                  ("openblas_get_num_threads", "openblas_set_num_threads"))
 
 
-@contextlib.contextmanager
-def single_threaded_blas() -> Iterator[None]:
-    """Run the block with every loaded OpenBLAS at one thread, then restore it (what
-    threadpoolctl does). The matrices here have tens of rows: threads only cost, and with other
-    processes on the cores OpenBLAS's waiting threads made each expm 50x slower (measured:
-    a 4 s run took 25 s instead of 2 s). Linux (/proc/self/maps); elsewhere a no-op."""
+_blas_lock = threading.Lock()
+_blas_state: list = [0, []]   # blocks inside single_threaded_blas; (setter, threads) to restore
+
+
+def _set_blas_threads_to_one() -> list:
     restore = []
     try:
         with open("/proc/self/maps") as maps:
@@ -144,11 +143,29 @@ def single_threaded_blas() -> Iterator[None]:
                     break
     except OSError:
         pass
+    return restore
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run the block with every loaded OpenBLAS at one thread, then restore it (threadpoolctl
+    does this too, but is not a dependency here and finds no scipy-openblas64 symbols on all
+    versions). The matrices here have tens of rows: threads only cost, and with other
+    processes on the cores OpenBLAS's waiting threads made each expm 50x slower (measured:
+    a 4 s run took 25 s instead of 2 s). Counted, so that concurrent runs in threads restore
+    the setting only when the last one ends. Linux (/proc/self/maps); elsewhere a no-op."""
+    with _blas_lock:
+        if _blas_state[0] == 0:
+            _blas_state[1] = _set_blas_threads_to_one()
+        _blas_state[0] += 1
     try:
         yield
     finally:
-        for put, threads in restore:
-            put(threads)
+        with _blas_lock:
+            _blas_state[0] -= 1
+            if _blas_state[0] == 0:
+                for put, threads in _blas_state[1]:
+                    put(threads)
 
 
 class QuadraticForm:
@@ -386,7 +403,7 @@ class OdeModel:
 def natural_frequencies_hz(p: PlantParams, segments: int | None = None) -> np.ndarray:
     """Ascending undamped natural frequencies |s|/2pi of the ODE's oscillatory modes, Hz, drum
     held and brakes on (drum and rotor coordinates removed), at the t = 0 rope lengths:
-    eigenvalues of the linearization, as ``twin.modes`` does for the MJCF."""
+    eigenvalues of the linearization, as ``twin.plant.modes`` does for the MJCF."""
     if segments is not None:
         p = p.replace(rope_segments=segments)
     model = OdeModel(p, drum_held=True, rotors_held=True)
@@ -396,7 +413,7 @@ def natural_frequencies_hz(p: PlantParams, segments: int | None = None) -> np.nd
 
 
 class OdePlant:
-    """The ODE plant with the MuJoCo plant's interface (``twin.plant.MujocoPlant``): solve and
+    """The ODE plant with the MuJoCo plant's interface (``twin.plant.mujoco_plant.MujocoPlant``): solve and
     reset to the static equilibrium, ``measure()``, the ``set_*`` run-time updates, and
     ``advance()`` over one sample period with every input held.
 
@@ -429,6 +446,8 @@ class OdePlant:
         self.n = n = mo.n
         self.nx = 2 * n + 2
         self.period = p.control_period_s
+        self.dt = None                       # no fixed physics step: adaptive or exact
+        self.steps_per_sample = 1
         self.x = np.zeros(self.nx)
         self.l_v = np.full(2, p.vertical_rope_length_m)
         self.delta = np.zeros(2)
@@ -442,7 +461,8 @@ class OdePlant:
         self._dirty = True
         self._a = self._b = self._gamma = None
         self._uses = 0
-        self.meas = Measurements.zeros()
+        self._rows = np.zeros((7, 2))
+        self.meas = Measurements.view(self._rows)
         self.atol = self._atol()
         self.steps_taken = 0
 
@@ -506,8 +526,55 @@ class OdePlant:
         ms.current_a[:] = x[2 * n:]
         return ms
 
+    @property
+    def ncoord(self) -> int:
+        return self.n
+
+    @property
+    def measurement_rows(self) -> np.ndarray:
+        return self._rows
+
+    def sense(self) -> Measurements:
+        return self.measure()
+
     def coordinates(self) -> np.ndarray:
-        return self.x[:self.n].copy()
+        return self.x[:self.n]
+
+    def positions(self) -> tuple[float, float, float]:
+        x, mo = self.x, self.model
+        return (x[mo.skip], x[mo.roll], x[mo.drum])
+
+    def describe(self) -> dict:
+        used = sorted(self.methods_used)
+        return {"plant": "ode", "ode_method": "+".join(used),
+                "ode_rtol": RTOL if used and used != ["expm"] else None}
+
+    # ---------------------------------------------------------------- the sampled run
+    def prepare(self, drum: DrumSchedule, faults: FaultSchedule, brakes: bool) -> None:
+        self._drum, self._faults, self._brakes = drum, faults, brakes
+
+    def apply(self, k: int) -> None:
+        drum, faults = self._drum, self._faults
+        self.set_drum_reference(drum.theta_ref[k], drum.omega_ref[k])
+        self.set_vertical_lengths(drum.vertical_length[k])
+        self.set_winding_offsets(drum.winding_offset[k])
+        self.set_efficiency(faults.efficiency[k])
+        self.set_brakes(faults.stuck[k] | self._brakes)
+        self.set_resistance(faults.resistance[k])
+        self.set_transmission(faults.transmission[k])
+
+    def run(self, on_sample: Callable[[int], None], k0: int, k1: int) -> None:
+        """Samples ``k0`` .. ``k1 - 1``: ``on_sample(k)``, then one period with every input
+        and parameter held."""
+        with single_threaded_blas():
+            for k in range(k0, k1):
+                on_sample(k)
+                self.advance()
+                if not np.all(np.isfinite(self.x)):
+                    bad = int(np.argmax(~np.isfinite(self.x)))
+                    name = self.model.names[bad % self.n] if bad < 2 * self.n else "i_q"
+                    raise SimulationDiverged((k + 1) * self.period, f"state of {name}",
+                                             float(self.x[bad]))
 
     def skip_position(self) -> float:
         return float(self.x[self.model.skip])
@@ -688,99 +755,6 @@ class OdePlant:
         sol = scipy.integrate.solve_ivp(fun, (0.0, self.period), self.x, method=method,
                                         rtol=RTOL, atol=self.atol, jac=jac)
         if not sol.success:
-            raise SimulationDiverged(float("nan"), f"solve_ivp ({method})", sol.message)
+            raise SimulationDiverged(math.nan, f"solve_ivp ({method})", sol.message)
         self.steps_taken += sol.t.size - 1
         self.x = sol.y[:, -1].copy()
-
-
-def simulate_ode(p: PlantParams, controller: Controller, faults: list[Fault], duration_s: float,
-                 seed: int = 0, meta: dict | None = None,
-                 telemetry_keys: dict[str, int] | None = None,
-                 method: str = "auto") -> Rollout:
-    """Run the ODE plant for ``duration_s`` with ``controller`` sampled at 1 kHz (ZOH), the
-    counterpart of ``twin.rollout.simulate``: same schedules, same seed spawning (winding
-    disturbance, sensor noise), same per-sample order and records. ``method``: ``"auto"``
-    (per interval, see :meth:`OdePlant.interval_method`), ``"expm"``, or a ``solve_ivp``
-    method for every interval; ``meta["ode_method"]`` lists those used."""
-    plant = OdePlant(p, method)
-    eq = plant.solve_equilibrium()
-    plant.reset(eq, hold_current=not controller.brakes_on)
-    period = p.control_period_s
-    n = int(round(duration_s / period))
-    times = np.arange(n) * period
-    winding_rng, sensor_rng = (np.random.default_rng(s)
-                               for s in np.random.SeedSequence(seed).spawn(2))
-    drum = DrumSchedule.build(p, times, winding_rng)
-    schedule = FaultSchedule.build(faults, times)
-    controller.reset()
-    rec = empty_rollout(n, plant.n, eq.tension_n,
-                        telemetry_keys or getattr(controller, "telemetry_keys", {}))
-    rec.fault_injected[:] = schedule.injected()
-    rec.vertical_length_m[:] = drum.vertical_length
-    rec.time_s[:] = times
-    rec.meta = dict(meta or {})
-    rec.meta["plant"] = "ode"
-    t0 = time.perf_counter()
-    try:
-        with single_threaded_blas():
-            _run(plant, controller, drum, schedule, rec, sensor_rng)
-    except SimulationDiverged as e:
-        e.rollout = rec
-        raise
-    finally:
-        rec.wall_s = time.perf_counter() - t0
-        used = sorted(plant.methods_used)
-        rec.meta["ode_method"] = "+".join(used)
-        rec.meta["ode_rtol"] = RTOL if used != ["expm"] else None
-    return rec
-
-
-def _run(plant: OdePlant, controller: Controller, drum: DrumSchedule, schedule: FaultSchedule,
-         rec: Rollout, sensor_rng: np.random.Generator) -> None:
-    """The sampled loop, in ``twin.rollout.SampledLoop``'s order: drum reference, rope
-    lengths and winding, faults, measure, divergence check, sensor corruption, controller,
-    record, then the held inputs over one period."""
-    p, period, n = plant.p, plant.period, rec.samples
-    brakes = controller.brakes_on
-    limit = BLOWUP_FACTOR * max(float(np.abs(rec.static_tension_n).max()), 1.0)
-    noise = p.tension_noise_n
-    quantum = 2 * math.pi / p.encoder_counts_per_rev if p.encoder_counts_per_rev else 0.0
-    for k in range(n):
-        t = k * period
-        plant.set_drum_reference(drum.theta_ref[k], drum.omega_ref[k])
-        plant.set_vertical_lengths(drum.vertical_length[k])
-        plant.set_winding_offsets(drum.winding_offset[k])
-        plant.set_efficiency(schedule.efficiency[k])
-        plant.set_brakes(schedule.stuck[k] | brakes)
-        plant.set_resistance(schedule.resistance[k])
-        plant.set_transmission(schedule.transmission[k])
-        y = plant.measure()
-        if not (np.all(np.isfinite(plant.x)) and np.all(np.abs(y.tension_n) < limit)):
-            bad = int(np.argmax(~(np.abs(y.tension_n) < limit)))
-            raise SimulationDiverged(t, f"{SIDES[bad]} rope tension (N)",
-                                     float(y.tension_n[bad]))
-        if noise or quantum:
-            y = y.copy()
-            if noise:
-                y.tension_n += noise * sensor_rng.standard_normal(2)
-            if quantum:
-                y.motor_angle_rad[:] = np.round(y.motor_angle_rad / quantum) * quantum
-        u = controller.step(t, y)
-        plant.set_currents(u)
-        rec.tension_n[k] = y.tension_n
-        rec.current_cmd_a[k] = u
-        rec.current_a[k] = y.current_a
-        rec.carriage_m[k] = y.carriage_position_m
-        rec.motor_speed_rad_s[k] = y.motor_speed_rad_s
-        rec.ema_force_n[k] = y.ema_force_n
-        rec.skip_roll_rad[k] = plant.skip_roll()
-        rec.skip_position_m[k] = plant.skip_position()
-        rec.drum_angle_rad[k] = plant.drum_angle()
-        rec.motor_torque_n_m[k] = plant.motor_torque()
-        if k % FRAME_EVERY == 0:
-            rec.frame_qpos[k // FRAME_EVERY] = plant.x[:plant.n]
-        for key, value in controller.telemetry.items():
-            if key in rec.telemetry:
-                rec.telemetry[key][k] = value
-        rec.samples_done = k + 1
-        plant.advance()

@@ -8,6 +8,9 @@ samples; the regulation check is max_ratio <= 10 % (SPEC's reading of the +/-10 
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
 REGULATION_LIMIT = 0.10
@@ -26,3 +29,8 @@ def tension_metrics(tension_n: np.ndarray) -> dict[str, float | bool]:
         "max_ratio": max_ratio,
         "within_regulation": bool(max_ratio <= REGULATION_LIMIT),
     }
+
+
+def json_value(v: Any) -> Any:
+    """JSON has no NaN or infinity: a value that did not come out (or is unbounded) is null."""
+    return None if isinstance(v, float) and not math.isfinite(v) else v

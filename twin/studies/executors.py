@@ -5,10 +5,9 @@ Sweep code submits module-level functions of picklable arguments and never asks 
 executor it has, so a case gives the same result wherever it runs. Randomness is never shared
 between cases: each case's seed comes from :func:`case_seed`.
 
-MuJoCo has one global control-callback slot per process, so two rollouts must not run in
-threads of one process at the same time; sweep functions hold :data:`SIMULATION_LOCK`, and a
-Dask worker is best started with one thread per process (``dask worker ADDRESS --nthreads 1
---nworkers N``).
+Rollouts may run in threads of one process (MuJoCo's control callback is routed by ``MjData``,
+``twin.plant.dispatch``), but each holds the GIL for its Python controller, so a Dask worker is
+best started with one thread per process (``dask worker ADDRESS --nthreads 1 --nworkers N``).
 """
 
 from __future__ import annotations
@@ -20,10 +19,8 @@ from typing import Any
 import numpy as np
 
 from twin.errors import BadInput
-from twin.rollout import CALLBACK_LOCK
 
 LOCAL_CLUSTER = "local-cluster"     # start a dask LocalCluster in-process (tests, one machine)
-SIMULATION_LOCK = CALLBACK_LOCK     # serializes rollouts between threads of one process
 
 
 def case_seed(campaign_seed: int, identity: str) -> int:

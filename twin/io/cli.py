@@ -1,13 +1,42 @@
-"""``hoist-twin``: the command line (CONTRACT.md). Exit codes: 0 success, 2 bad input (one line
+"""``hoist-twin``: the command line (docs/cli.md). Exit codes: 0 success, 2 bad input (one line
 on stderr naming the field or flag), 1 anything else (a diverged simulation included)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
+from importlib import metadata
+from pathlib import Path
 from typing import Any, NoReturn
 
+from controllers import registry
 from twin.errors import BadInput, SimulationDiverged
+from twin.gains import tuning
+from twin.gains.factory import make_controller
+from twin.io import outputs
+from twin.io.scenario import Scenario
+from twin.io.scenario import load as load_scenario
+from twin.plant.faults import ACTUATORS, KINDS
+from twin.plant.params import PRESETS, sources
+from twin.studies import table2
+from twin.studies.campaign import (
+    DEFAULT_CONTROLLERS,
+    DEFAULT_CSV,
+    DEFAULT_DURATION_S,
+    DEFAULT_LOADS,
+    DEFAULT_MAGNITUDES,
+    DEFAULT_ONSETS,
+    DEFAULT_WINDOW_S,
+    CampaignSpec,
+    figures,
+    resolve_gains,
+    run_campaign,
+    summarize,
+    summary_text,
+    to_json,
+)
+from twin.studies.executors import make_executor
 
 
 class _Parser(argparse.ArgumentParser):
@@ -19,7 +48,9 @@ def _scenario_flags(p: argparse.ArgumentParser, *, run: bool = False) -> None:
     p.add_argument("--scenario", metavar="FILE.toml", help="scenario file (TOML)")
     p.add_argument("--preset", choices=("lab", "deep-shaft"), help="parameter preset")
     if run:
-        p.add_argument("--controller", choices=("none", "pid", "afsmc", "afodst"))
+        p.add_argument("--controller", metavar="NAME",
+                       help=f"{', '.join(registry.names())}, or package.module:ClassName "
+                            "(default afodst)")
         p.add_argument("--condition", type=int, choices=(1, 2, 3, 4),
                        help="inject the paper's condition-k faults")
         p.add_argument("--plant", choices=("mujoco", "ode"))
@@ -27,8 +58,16 @@ def _scenario_flags(p: argparse.ArgumentParser, *, run: bool = False) -> None:
         p.add_argument("--seed", type=int, metavar="N")
 
 
+def version() -> str:
+    try:
+        return metadata.version("hoist-twin")
+    except metadata.PackageNotFoundError:      # run from a source tree without installing
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="hoist-twin", description="Blair hoist rope-tension digital twin")
+    ap.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="headless closed-loop rollout")
     _scenario_flags(run, run=True)
@@ -60,37 +99,41 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("-o", "--output", metavar="OUT.xml", default="-")
     tu = sub.add_parser("tune", help="fair gain tuning on condition 1 (same budget each), "
                                      "or robust tuning over fault scenarios")
-    tu.add_argument("--controller", choices=("pid", "afsmc", "afodst", "all"), default="all")
+    tu.add_argument("--controller", choices=(*registry.tuned_names(), "all"), default="all",
+                    help="which controller to tune (default: all, each with the same budget)")
     tu.add_argument("--budget", type=int, default=None, metavar="N",
                     help="rollouts per controller (default 64)")
-    tu.add_argument("--dry-run", action="store_true", help="print, do not store the gains")
-    tu.add_argument("--output", metavar="FILE.json",
-                    help="write the gains here (for run --gains) instead of the defaults")
+    tu.add_argument("--dry-run", action="store_true", help="print, do not write the gains")
+    tu.add_argument("--output", metavar="FILE.json", default="tuned_gains.json",
+                    help="gains file to write or update (for run --gains; default "
+                         "%(default)s in the working directory)")
     tu.add_argument("--preset", choices=("lab", "deep-shaft"), default="lab",
                     help="lab: tune the gains; other: tune the scale of the lab gains")
     tu.add_argument("--method", choices=("sobol", "de"), default="sobol",
                     help="sobol search (the stored defaults) or differential evolution")
     tu.add_argument("--robust", action="store_true",
-                    help="add the built-in fault scenarios (twin.tuning.ROBUST_SCENARIOS)")
+                    help="add the built-in fault scenarios (twin.gains.tuning.ROBUST_SCENARIOS)")
     tu.add_argument("--scenarios", nargs="+", metavar="FILE.toml",
                     help="add these scenario files' faults to the objective")
     tu.add_argument("--objective", choices=("rms", "max-ratio"), default="rms",
                     help="the metric whose worst value over all runs is minimized")
-    from twin.campaign import add_parser as add_campaign_parser
     add_campaign_parser(sub)
     be = sub.add_parser("bench", help="closed-loop speed against bare mj_step")
     be.add_argument("--json", metavar="OUT.json")
     return ap
 
 
-def _scenario(args: argparse.Namespace):
-    from twin import scenario
-
+def _scenario(args: argparse.Namespace) -> Scenario:
     flags: dict[str, Any] = {"preset": args.preset}
     for name in ("controller", "plant", "duration", "seed", "condition"):
         if hasattr(args, name):
             flags[name] = getattr(args, name)
-    return scenario.load(args.scenario).with_flags(**flags)
+    try:
+        return load_scenario(args.scenario).with_flags(**flags)
+    except BadInput as e:       # a value given on the command line is named by its flag
+        if flags.get(e.field) is not None:
+            raise BadInput(f"--{e.field}", str(e).split(": ", 1)[1]) from None
+        raise
 
 
 def _params(args: argparse.Namespace):
@@ -105,32 +148,25 @@ def _params(args: argparse.Namespace):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from twin import outputs
-    from twin.rollout import make_controller, simulate
+    from twin.api import simulate
 
     sc = _scenario(args)
-    from twin.plant import choose_timestep
-
     p = sc.params()
-    dt = choose_timestep(p)
-    controller = make_controller(sc.controller, p, args.gains, preset=sc.preset)
+    field = "--controller" if args.controller else "controller"
+    controller = make_controller(sc.controller, p, args.gains, field=field,
+                                 gains_field="--gains")
     condition = sc.condition if sc.condition is not None else (None if sc.faults else 1)
-    meta = {"preset": sc.preset, "controller": sc.controller, "plant": sc.plant,
-            "condition": condition, "seed": sc.seed, "duration_s": sc.duration,
-            "control_period_s": p.control_period_s, "timestep_s": dt}
-    if sc.plant == "ode":
-        from twin.ode import simulate_ode as run_plant
-    else:
-        run_plant = simulate
+    meta = {"controller": sc.controller, "condition": condition}
     try:
-        r = run_plant(p, controller, sc.fault_list(), sc.duration, sc.seed, meta)
+        r = simulate(p, controller, faults=sc.fault_list(), duration_s=sc.duration,
+                     seed=sc.seed, plant=sc.plant, meta=meta)
     except SimulationDiverged as e:
         if args.record and e.rollout is not None:
-            from twin.recording import write_recording
+            from twin.io.recording import write_recording
             write_recording(e.rollout, args.record, p, error=str(e))
         raise
     if args.record:
-        from twin.recording import write_recording
+        from twin.io.recording import write_recording
         write_recording(r, args.record, p)
     summary = outputs.run_summary(r)
     if args.trace:
@@ -140,7 +176,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     human = sys.stderr if args.json == "-" else sys.stdout
     m = summary["metrics"]
     print(f"{sc.preset} / {sc.controller} / condition {condition}: "
-          f"{summary['samples']} samples, dt {meta['timestep_s']:.3g} s", file=human)
+          f"{summary['samples']} samples, dt {_dt(r.meta.get('timestep_s'))}", file=human)
     print(f"  static tensions  {summary['static_tension_n'][0]:.4f} N, "
           f"{summary['static_tension_n'][1]:.4f} N", file=human)
     print(f"  tension diff     rms {m['rms_n']:.4f} N   rss {m['rss_n']:.3f} N   "
@@ -152,10 +188,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_params(args: argparse.Namespace) -> int:
-    from twin import outputs
-    from twin.params import sources
+def _dt(dt: float | None) -> str:
+    return "adaptive (ODE)" if dt is None else f"{dt:.3g} s"
 
+
+def cmd_params(args: argparse.Namespace) -> int:
     _, p = _params(args)
     values = p.as_dict()
     if args.json:
@@ -169,8 +206,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from twin import outputs
-    from twin.plant import MujocoPlant
+    from twin.plant.mujoco_plant import MujocoPlant
 
     _, p = _params(args)
     plant = MujocoPlant.from_params(p)
@@ -179,8 +215,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from twin import outputs
-    from twin.modes import natural_frequencies_hz
+    from twin.plant.modes import natural_frequencies_hz
 
     sc, p = _params(args)
     f = natural_frequencies_hz(p)
@@ -195,11 +230,16 @@ def cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_validate(args: argparse.Namespace) -> int:
-    from twin import outputs
-    from twin.validate import run_validation
+def _human(args: argparse.Namespace):
+    """Where human-readable text goes: stderr when ``--json -`` takes stdout."""
+    out = sys.stderr if getattr(args, "json", None) == "-" else sys.stdout
+    return lambda text: print(text, file=out)
 
-    res = run_validation(args.preset or "lab", print_fn=print)
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from twin.studies.validate import run_validation
+
+    res = run_validation(args.preset or "lab", print_fn=_human(args))
     if args.json:
         outputs.write_json(res, args.json)
     return 0 if all(c["passed"] for c in res["cases"]) else 1
@@ -207,8 +247,6 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_table2(args: argparse.Namespace) -> int:
     from tqdm import tqdm
-
-    from twin import outputs, table2
 
     with tqdm(total=len(table2.CONDITIONS) * len(table2.CONTROLLERS), desc="table2",
               file=sys.stderr) as bar:
@@ -225,10 +263,7 @@ def cmd_table2(args: argparse.Namespace) -> int:
         for path in table2.figures(runs, args.figures):
             print(f"wrote {path}", file=sys.stderr)
     if args.record:
-        from pathlib import Path
-
-        from twin.params import PRESETS
-        from twin.recording import write_comparison
+        from twin.io.recording import write_comparison
         Path(args.record).mkdir(parents=True, exist_ok=True)
         for k in table2.CONDITIONS:
             path = str(Path(args.record) / f"condition{k}.rrd")
@@ -243,9 +278,10 @@ def cmd_table2(args: argparse.Namespace) -> int:
 def cmd_tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from twin import tuning
-
-    names = ("pid", "afsmc", "afodst") if args.controller == "all" else (args.controller,)
+    names = registry.tuned_names() if args.controller == "all" else (args.controller,)
+    output = Path(args.output)
+    if not args.dry_run and (output.is_dir() or not output.parent.is_dir()):
+        raise BadInput("--output", f"{args.output!r} is a directory or in a missing one")
     default = tuning.DEFAULT_BUDGET if args.preset == "lab" else tuning.PRESET_BUDGET
     budget = default if args.budget is None else args.budget
     if budget < 1:
@@ -268,19 +304,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if not args.dry_run:
             tuning.save_preset_scale(args.preset, scales, f"hoist-twin tune --preset "
                                      f"{args.preset} --controller {args.controller} "
-                                     f"--budget {budget}")
+                                     f"--budget {budget}", output)
+            print(f"wrote {output}", file=sys.stderr)
         return 0
     scenarios = (tuning.ROBUST_SCENARIOS if args.robust else ()) + (
         tuning.scenarios_from_files(args.scenarios, args.preset) if args.scenarios else ())
     spec = tuning.Objective(args.preset, scenarios, args.objective)
-    from pathlib import Path
-
-    from controllers.tuned import GAINS_FILE
-    defaults = not args.output or Path(args.output).resolve() == GAINS_FILE.resolve()
-    if spec != tuning.Objective(args.preset) and defaults and not args.dry_run:
-        raise BadInput("--output", "fault scenarios or another objective: give --output FILE "
-                                   "other than the stored defaults (tuned on condition 1 "
-                                   "only, the fair comparison of table2)")
     unit = " N" if args.objective == "rms" else ""
     results = {}
     for name in names:
@@ -299,26 +328,156 @@ def cmd_tune(args: argparse.Namespace) -> int:
                    + (" --robust" if args.robust else "")
                    + (f" --scenarios {' '.join(args.scenarios)}" if args.scenarios else "")
                    + (f" --objective {args.objective}" if args.objective != "rms" else ""))
-        if args.output:
-            tuning.save(results, command + f" --output {args.output}", Path(args.output))
-        else:
-            tuning.save(results, command)
+        tuning.save(results, command, output)
+        print(f"wrote {output}", file=sys.stderr)
     return 0
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from twin import outputs
-    from twin.bench import run_benchmarks
+    from twin.studies.bench import run_benchmarks
 
-    res = run_benchmarks(print_fn=print)
+    res = run_benchmarks(print_fn=_human(args))
     if args.json:
         outputs.write_json(res, args.json)
     return 0
 
 
+# --- campaign ---------------------------------------------------------------------------------
+
+def add_campaign_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``hoist-twin campaign`` on the CLI's subparsers."""
+    ca = subparsers.add_parser(
+        "campaign", help="fault campaign: kind x side x magnitude x onset x load per controller",
+        description="One single-fault rollout per case of fault kind x side x magnitude x "
+                    "onset x load, for each controller: a table (CSV as cases finish, JSON), "
+                    "heat maps and the fraction of cases each controller keeps within the "
+                    "10 % band. Rerunning on the same CSV runs only the missing cases.")
+    ca.add_argument("--preset", choices=tuple(PRESETS), default="lab",
+                    help="parameter preset (default %(default)s)")
+    ca.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="LIST",
+                    help=f"comma-separated, of {', '.join(registry.names())} or "
+                         "package.module:ClassName (default %(default)s)")
+    ca.add_argument("--kinds", default=",".join(KINDS), metavar="LIST",
+                    help="fault kinds (default %(default)s)")
+    ca.add_argument("--sides", default=",".join(ACTUATORS), metavar="LIST",
+                    help="faulty EMA (default %(default)s)")
+    ca.add_argument("--magnitudes", action="append", metavar="[KIND=]LIST",
+                    help="magnitudes of one kind (KIND=v1,v2; repeatable) or, without KIND, "
+                         "of every kind but stuck; default " + "; ".join(
+                             f"{k}={','.join(f'{m:g}' for m in v)}"
+                             for k, v in DEFAULT_MAGNITUDES.items() if k != "stuck"))
+    ca.add_argument("--onsets", default=",".join(f"{t:g}" for t in DEFAULT_ONSETS),
+                    metavar="LIST", help="fault start times, s (default %(default)s)")
+    ca.add_argument("--loads", default=",".join(f"{w:g}" for w in DEFAULT_LOADS),
+                    metavar="LIST", help="conveyance load as factors of the preset's "
+                                         "skip_mass_kg (default %(default)s)")
+    ca.add_argument("--window", type=float, default=DEFAULT_WINDOW_S, metavar="S",
+                    help="fault window length, s (default %(default)s)")
+    ca.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, metavar="S",
+                    help="run length, s (default %(default)s)")
+    ca.add_argument("--seed", type=int, default=0, metavar="N",
+                    help="campaign seed; each case's seed derives from it and the case")
+    ca.add_argument("--gains", metavar="FILE.json",
+                    help="controller gains (tune --output), for every listed controller; "
+                         "used as given (not scaled to a preset other than lab)")
+    ca.add_argument("--workers", type=int, default=2, metavar="N",
+                    help="local worker processes, or LocalCluster workers (default 2)")
+    ca.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                    help="run on this Dask scheduler (pip install 'hoist-twin[dask]'); "
+                         "'local-cluster' starts one in-process")
+    ca.add_argument("--csv", default=DEFAULT_CSV, metavar="OUT.csv",
+                    help="the table, written as cases finish (default %(default)s)")
+    ca.add_argument("--json", metavar="OUT.json", help="table and summary ('-' = stdout)")
+    ca.add_argument("--figures", metavar="DIR", help="heat-map PNGs of the max ratio")
+    ca.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
+                    help="reuse the finished cases found in --csv (default: yes)")
+    return ca
+
+
+def _names(flag: str, text: str) -> tuple[str, ...]:
+    items = tuple(s.strip() for s in text.split(","))
+    if any(not s for s in items):
+        raise BadInput(flag, f"expected a comma-separated list (got {text!r})")
+    return items
+
+
+def _numbers(flag: str, text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(s) for s in _names(flag, text))
+    except ValueError:
+        raise BadInput(flag, f"expected comma-separated numbers (got {text!r})") from None
+
+
+def _magnitudes(given: list[str] | None, kinds: tuple[str, ...]) -> dict[str, tuple[float, ...]]:
+    mags = dict(DEFAULT_MAGNITUDES)
+    for item in given or ():
+        kind, sep, values = item.rpartition("=")
+        if not sep:
+            for k in kinds:
+                if k != "stuck":
+                    mags[k] = _numbers("--magnitudes", values)
+            continue
+        kind = kind.strip()
+        if kind not in KINDS:
+            raise BadInput("--magnitudes", f"{kind!r} is not one of {', '.join(KINDS)}")
+        if kind not in kinds:
+            raise BadInput("--magnitudes", f"kind {kind} is not in --kinds")
+        if kind == "stuck":
+            raise BadInput("--magnitudes", "stuck has no magnitude")
+        mags[kind] = _numbers("--magnitudes", values)
+    return mags
+
+
+def spec_from_args(args: argparse.Namespace) -> CampaignSpec:
+    kinds = _names("--kinds", args.kinds)
+    spec = CampaignSpec(
+        preset=args.preset, duration_s=args.duration, window_s=args.window, seed=args.seed,
+        controllers=_names("--controllers", args.controllers), kinds=kinds,
+        sides=_names("--sides", args.sides), magnitudes=_magnitudes(args.magnitudes, kinds),
+        onsets_s=_numbers("--onsets", args.onsets), loads=_numbers("--loads", args.loads))
+    spec.validate()
+    return spec
+
+
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from twin.campaign import cmd_campaign as run
-    return run(args)
+    from tqdm import tqdm
+
+    spec = spec_from_args(args)
+    if args.json and args.json != "-" and Path(args.json).resolve() == \
+            Path(args.csv).resolve():
+        raise BadInput("--json", "must not be the --csv file")
+    n = len(spec.cases())
+    t0 = time.perf_counter()
+    gains = resolve_gains(spec, args.gains)
+    ex = make_executor(args.scheduler, args.workers)
+    reused: list[int] = []
+
+    def progress(k: int, total: int) -> None:
+        if not reused:
+            reused.append(k)          # the first call counts the cases found in the CSV
+        bar.update(k)
+
+    try:
+        with tqdm(total=n, desc="campaign", unit="case", file=sys.stderr) as bar:
+            rows = run_campaign(spec, ex, args.csv, resume=args.resume, progress=progress,
+                                note=lambda s: tqdm.write(s, file=sys.stderr), gains=gains)
+    except BaseException:
+        ex.shutdown(wait=False, cancel_futures=True)     # finished rows are in the CSV
+        raise
+    ex.shutdown()
+    wall = time.perf_counter() - t0
+    summary = summarize(rows)
+    if args.json:
+        outputs.write_json(to_json(spec, gains, rows, summary, wall), args.json)
+    human = sys.stderr if args.json == "-" else sys.stdout
+    print(f"{n} cases ({spec.preset}, {spec.duration_s:g} s runs, {spec.window_s:g} s fault "
+          f"windows): {n - reused[0]} run in {wall:.1f} s, {reused[0]} found in {args.csv}",
+          file=human)
+    print(summary_text(summary), file=human)
+    if args.figures:
+        for path in figures(rows, spec, args.figures):
+            print(f"wrote {path}", file=sys.stderr)
+    return 0
 
 
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,

@@ -1,4 +1,4 @@
-"""``hoist-twin validate``: the MuJoCo twin against the analytic ODE plant (``twin.ode``).
+"""``hoist-twin validate``: the MuJoCo twin against the analytic ODE plant (``twin.plant.ode_plant``).
 
 Every case runs with one rope segment per span, where the MJCF and the ODE describe the same
 physics (SPEC Sec. 8), from the same parameter set, seed and schedules. The ODE is the
@@ -13,7 +13,7 @@ b. open-loop EMA current step on the left EMA, drum at rest, rotors free (a tiny
 c. drum hoisting ramp with the brakes on (``none``): both rope tensions;
 d. closed loop, ``afodst`` (hand-design gains) on condition 2 without drivetrain friction
    (SPEC's dynamics): the tension difference;
-e. the lowest natural frequencies, drum held and brakes on: ``twin.modes`` (MJCF linearized
+e. the lowest natural frequencies, drum held and brakes on: ``twin.plant.modes`` (MJCF linearized
    with mjd_transitionFD) against the eigenvalues of the ODE's linearization;
 f. (when the preset has drivetrain friction) open-loop stick-slip: a sine current peaking just
    above breakaway on the left EMA, drum at rest: the tension difference. This is the regime
@@ -25,7 +25,7 @@ instead (an ODE run with friction takes ~12 s; tests/test_ode.py, README): AFODS
 stored gains on condition 2, lab preset as it is: ODE / MJCF mean rms over 64 seeds 1.061 at
 the default step (per-seed correlation 0.99). That gap is MuJoCo's first-order step error,
 1.111 at 0.2 ms and 1.032 at 0.05 ms, which is what set the default step
-(``twin.plant.ACCURACY_OMEGA_DT``).
+(``twin.plant.mujoco_plant.ACCURACY_OMEGA_DT``).
 """
 
 from __future__ import annotations
@@ -38,15 +38,17 @@ from typing import Any
 
 import numpy as np
 
-from controllers import CONTROLLERS
+from controllers import AfodstControl, AfodstGains
 from controllers.base import Measurements
 from controllers.none import NoControl
-from twin import modes, ode
 from twin.errors import SimulationDiverged
-from twin.faults import condition_faults
-from twin.params import PlantParams, preset
-from twin.plant import MujocoPlant
-from twin.rollout import Rollout, make_controller, simulate
+from twin.gains.scaling import plant_scale, scaled
+from twin.plant import modes, ode_plant
+from twin.plant.faults import condition_faults
+from twin.plant.mujoco_plant import MujocoPlant
+from twin.plant.params import PlantParams, design_model, preset
+from twin.sim.rollout import Rollout
+from twin.sim.runner import run
 
 STEP_AT_S = 0.1
 STEP_DURATION_S = 1.0
@@ -121,8 +123,8 @@ def _case(name: str, quantity: str, value: float, tolerance: float, reason: str,
 
 def _both(p: PlantParams, make: Callable[[], Any], faults: list, duration: float,
           seed: int = 0) -> tuple[Rollout, Rollout]:
-    return (simulate(p, make(), faults, duration, seed),
-            ode.simulate_ode(p, make(), faults, duration, seed))
+    return (run(p, make(), faults, duration, seed),
+            run(p, make(), faults, duration, seed, plant="ode"))
 
 
 def _diff(r: Rollout) -> np.ndarray:
@@ -132,7 +134,7 @@ def _diff(r: Rollout) -> np.ndarray:
 
 def case_static(p: PlantParams) -> dict[str, Any]:
     mj = MujocoPlant.from_params(p).solve_equilibrium().tension_n
-    od = ode.OdePlant(p).solve_equilibrium().tension_n
+    od = ode_plant.OdePlant(p).solve_equilibrium().tension_n
     err = float(np.max(np.abs(mj / od - 1)))
     return _case("a. static equilibrium tensions", "F_cn(1), F_cn(2) at t = 0, max relative "
                  "error", err, 1e-6, "the same linear static equations; only round-off and the "
@@ -142,7 +144,7 @@ def case_static(p: PlantParams) -> dict[str, Any]:
 
 def case_current_step(p: PlantParams) -> dict[str, Any]:
     p = _without_drivetrain_friction(p.replace(hoist_distance_m=0.0))
-    static = ode.OdePlant(p).solve_equilibrium().tension_n[0]
+    static = ode_plant.OdePlant(p).solve_equilibrium().tension_n[0]
     step = STEP_TENSION_RISE * static * (1 + p.sin_qx) * p.transmission_m_rad / \
         p.torque_constant_n_m_a
     mj, od = _both(p, lambda: CurrentStep(step), [], STEP_DURATION_S)
@@ -179,15 +181,6 @@ def _cycle_s(p: PlantParams) -> float:
     return p.hoist_start_s + 2 * v / p.hoist_accel_m_s2 + cruise + 0.5
 
 
-def closed_loop_controller() -> str:
-    return "afodst" if "afodst" in CONTROLLERS else "pid"
-
-
-def _make(name: str, p: PlantParams, preset_name: str) -> Any:
-    """``make_controller`` for the preset (stored gains, scaled off the lab rig elsewhere)."""
-    return make_controller(name, p, preset=preset_name)
-
-
 def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]:
     """Closed loop on condition 2 in SPEC's dynamics (no drivetrain friction), AFODST with its
     hand-design gains, compared trace by trace.
@@ -196,19 +189,11 @@ def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]
     re-tune, and earlier tunings were unstable without the friction (the present ones are
     not: 2.1 % NRMSE, rms 0.0692 against 0.0709 N). With the friction the stored gains are
     compared over seeds (module doc); the friction mechanism itself open loop (case f)."""
-    from controllers import AfodstControl
-    from twin.rollout import design_model
-
-    name = closed_loop_controller()
-    label = f"{name} (hand-design gains)" if name == "afodst" else "pid (afodst not available)"
+    name, label = "afodst", "afodst (hand-design gains)"
     faults = condition_faults(2, RUN_S)
     q = _without_drivetrain_friction(p)
 
     def make() -> Any:
-        if name != "afodst":
-            return _make(name, q, preset_name)
-        from controllers import AfodstGains
-        from twin.tuning import plant_scale, scaled
         gains = AfodstGains()
         if preset_name != "lab":             # the lab hand design, tension loop scaled
             gains = scaled("afodst", gains, plant_scale(q))
@@ -228,7 +213,7 @@ def case_closed_loop(p: PlantParams, preset_name: str = "lab") -> dict[str, Any]
 
 def case_modes(p: PlantParams) -> dict[str, Any]:
     f_mj = modes.natural_frequencies_hz(p)
-    f_od = ode.natural_frequencies_hz(p)
+    f_od = ode_plant.natural_frequencies_hz(p)
     k = min(MODES_COMPARED, len(f_mj), len(f_od))
     err = float(np.max(np.abs(f_mj[:k] / f_od[:k] - 1))) if len(f_mj) == len(f_od) \
         else math.inf

@@ -1,22 +1,27 @@
-"""The MuJoCo plant: compiled model, name-based accessors, time step, static equilibrium and the
-run-time updates (rope lengths, winding disturbance, faults). ``twin/`` is the only place that
-imports ``mujoco``; nothing else indexes ``qpos``.
+"""The MuJoCo plant: compiled model, name-based accessors, time step, static equilibrium, the
+run-time updates (rope lengths, winding disturbance, faults) and the stepping between samples
+(the controller runs in MuJoCo's control callback, routed by ``twin.sim.dispatch``).
+``twin/plant`` is the only place that indexes ``qpos``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
 import scipy.linalg
 
 from controllers.base import Measurements
-from twin.errors import BadInput
-from twin.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
-from twin.params import PlantParams
+from twin.errors import BadInput, SimulationDiverged
+from twin.plant.base import Equilibrium
+from twin.plant.faults import FaultSchedule
+from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
+from twin.plant.params import PlantParams
+from twin.plant.profile import DrumSchedule
+from twin.plant import dispatch
 
 # Default dt: omega_max dt <= 0.25, the highest mode sampled >= 25 times per period. Set by the
 # closed loop, not the modes (0.5 keeps those within ~1 %): MuJoCo's step is first order in dt
@@ -53,19 +58,20 @@ def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     saved = m.dof_frictionloss.copy()
     m.dof_frictionloss[:] = 0.0
     try:
-        mujoco.mj_forward(m, d)
-        mass = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, d, mass)
-        k = np.zeros((m.nv, m.nv))
-        h = 1e-7
-        for j in range(m.nv):
-            d.qpos[:] = 0.0
-            d.qpos[j] = h
+        with dispatch.inert(d):
             mujoco.mj_forward(m, d)
-            fp = d.qfrc_smooth.copy()
-            d.qpos[j] = -h
-            mujoco.mj_forward(m, d)
-            k[:, j] = -(fp - d.qfrc_smooth) / (2 * h)
+            mass = np.zeros((m.nv, m.nv))
+            mujoco.mj_fullM(m, d, mass)
+            k = np.zeros((m.nv, m.nv))
+            h = 1e-7
+            for j in range(m.nv):
+                d.qpos[:] = 0.0
+                d.qpos[j] = h
+                mujoco.mj_forward(m, d)
+                fp = d.qfrc_smooth.copy()
+                d.qpos[j] = -h
+                mujoco.mj_forward(m, d)
+                k[:, j] = -(fp - d.qfrc_smooth) / (2 * h)
     finally:
         m.dof_frictionloss[:] = saved
     return 0.5 * (k + k.T), mass
@@ -76,7 +82,7 @@ def highest_frequency_rad_s(p: PlantParams) -> float:
     shortest vertical rope of the run (the end of the hoist), where segments are stiffest."""
     shortest = dataclasses.replace(
         p, vertical_rope_length_m=p.vertical_rope_length_m - p.hoist_distance_m)
-    m = mujoco.MjModel.from_xml_string(build_xml(shortest, 1e-4))
+    m = dispatch.compile_xml(build_xml(shortest, 1e-4))
     k, mass = stiffness_and_mass(m)
     w2 = scipy.linalg.eigh(k, mass, eigvals_only=True)
     return math.sqrt(max(w2.max(), 0.0))
@@ -98,12 +104,42 @@ def choose_timestep(p: PlantParams, field: str = "plant_overrides.timestep_s") -
     return p.timestep_s
 
 
-@dataclass
-class Equilibrium:
-    qpos: np.ndarray
-    current_a: np.ndarray          # q-axis current holding each rotor, A
-    drum_torque_n_m: float         # drum servo holding torque
-    tension_n: np.ndarray
+# The full state is checked, and an error raised in the control callback re-raised, after
+# every CHECK_EVERY_S of simulated time: a failed sample runs on for at most that long.
+CHECK_EVERY_S = 0.01
+
+
+def steps_per_sample(period_s: float, dt: float, field: str = "timestep_s") -> int:
+    """Physics steps per control period; refuses a period that is not a whole multiple."""
+    ratio = period_s / dt
+    n = int(round(ratio))
+    if n < 1 or abs(ratio - n) > 1e-9 * ratio:
+        raise BadInput(field, f"the control period {period_s:g} s is not a whole multiple of "
+                              f"the physics step {dt:g} s")
+    return n
+
+
+class _Gate:
+    """Runs ``on_sample`` from the dispatcher at the first physics step of each control
+    period (``next_t``: half a step before the instant, so round-off in ``d.time`` cannot
+    skip a sample), and goes quiet past ``k1``."""
+
+    __slots__ = ("on_sample", "k", "k1", "period", "half_dt", "reg")
+
+    def __init__(self, on_sample: Callable[[int], None], k0: int, k1: int, period: float,
+                 dt: float):
+        self.on_sample, self.k, self.k1 = on_sample, k0, k1
+        self.period, self.half_dt = period, 0.5 * dt
+        self.reg: dispatch.Registration | None = None
+
+    def first_time(self) -> float:
+        return self.k * self.period - self.half_dt if self.k < self.k1 else math.inf
+
+    def __call__(self) -> None:
+        k = self.k
+        self.on_sample(k)
+        self.k = k = k + 1
+        self.reg.next_t = k * self.period - self.half_dt if k < self.k1 else math.inf
 
 
 class MujocoPlant:
@@ -113,9 +149,11 @@ class MujocoPlant:
         self.p = p
         self.opts = opts
         self.xml = build_xml(p, timestep_s, opts)
-        self.model = m = mujoco.MjModel.from_xml_string(self.xml)
+        self.model = m = dispatch.compile_xml(self.xml)
         self.data = mujoco.MjData(m)
         self.dt = timestep_s
+        self.period = p.control_period_s
+        self.steps_per_sample = steps_per_sample(self.period, timestep_s)
         T = mujoco.mjtObj
         n = p.rope_segments
         self._n = n
@@ -141,7 +179,6 @@ class MujocoPlant:
             self.motor_act = np.array([m.actuator_actadr[a] for a in self.motor])
             self._motor = _as_slice(self.motor)
             self._act = self.data.act[_as_slice(self.motor_act)]    # a view: no copy
-            self._ctrl = self.data.ctrl
             # wrap index of the rotor coefficient in each EMA link (written first)
             self.ema_rotor_wrap = m.tendon_adr[self.ema_link]
         if self.has_drum:
@@ -150,8 +187,9 @@ class MujocoPlant:
             self.drum_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "drum_hinge")]
         self.skip_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_slide")]
         self.roll_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_roll")]
+        self._ctrl = self.data.ctrl
         self.transmission = np.ones(2)           # f_af3 per side
-        self._ema_offset = False
+        self._ema_offset = False                 # the nut offset is non-zero (after a change)
         self.ema_springlength = np.zeros(2)
         per_side = SENSORS_PER_SIDE if self.has_rotors else SENSORS_PER_SIDE - 2
         self._sd = self.data.sensordata[self.sensor0:self.sensor0 + 2 * per_side]
@@ -160,6 +198,8 @@ class MujocoPlant:
         # (Measurements field order), the current is copied from the actuator state
         self._buf = np.zeros((7, 2))
         self.meas = Measurements.view(self._buf)
+        self._q_ids = (int(self.skip_qpos), int(self.roll_qpos),
+                       int(self.drum_qpos) if self.has_drum else -1)
         if self.has_rotors:
             w = np.zeros((6, SENSORS_PER_SIDE))
             w[0, 0], w[0, 1] = p.link_stiffness_n_m, p.link_damping_n_s_m
@@ -176,7 +216,20 @@ class MujocoPlant:
     def from_params(cls, p: PlantParams, opts: BuildOptions = FREE) -> MujocoPlant:
         return cls(p, choose_timestep(p), opts)
 
+    @property
+    def ncoord(self) -> int:
+        return self.model.nq
+
+    @property
+    def measurement_rows(self) -> np.ndarray:
+        return self._buf
+
     # ---------------------------------------------------------------- equilibrium
+    def forward(self) -> None:
+        """mj_forward of the plant's data, reaching no control callback."""
+        with dispatch.inert(self.data):
+            mujoco.mj_forward(self.model, self.data)
+
     def solve_equilibrium(self) -> Equilibrium:
         """Static equilibrium at t = 0 (drum and rotors held at zero), solved as the linear
         system K q = f_gravity on the free coordinates; not settled by simulation. Sets the
@@ -197,10 +250,10 @@ class MujocoPlant:
             d.act[:] = 0.0
             d.ctrl[:] = 0.0
             for _ in range(2):     # the second pass only polishes round-off
-                mujoco.mj_forward(m, d)
+                self.forward()
                 f = d.qfrc_smooth[free].copy()
                 d.qpos[free] += np.linalg.solve(k[np.ix_(free, free)], f)
-            mujoco.mj_forward(m, d)
+            self.forward()
             resid = d.qfrc_smooth.copy()
         finally:
             m.dof_frictionloss[:] = saved
@@ -211,7 +264,7 @@ class MujocoPlant:
         current = np.zeros(2)
         if self.has_rotors:
             current = -resid[self.rotor_dof] / self.p.torque_constant_n_m_a
-        mujoco.mj_forward(m, d)
+        self.forward()
         return Equilibrium(d.qpos.copy(), current, drum_torque, self.tension().copy())
 
     def reset(self, eq: Equilibrium, hold_current: bool) -> None:
@@ -222,7 +275,7 @@ class MujocoPlant:
         if self.has_rotors and hold_current:
             d.act[self.motor_act] = eq.current_a
             d.ctrl[self.motor] = eq.current_a
-        mujoco.mj_forward(self.model, d)
+        self.forward()
 
     def standalone_xml(self, eq: Equilibrium) -> str:
         """MJCF of the compiled plant with the equilibrium as keyframe ``static`` (rotors held
@@ -250,6 +303,27 @@ class MujocoPlant:
             buf[5] -= self.p.ema_stiffness_n_m * self.ema_springlength
         buf[6] = self._act
         return self.meas
+
+    def sense(self) -> Measurements:
+        """:meth:`measure` between periods: the position and velocity stages and their
+        sensors are recomputed first (not the control callback, which a full forward would
+        call), exactly what the next step's forward will compute."""
+        m, d = self.model, self.data
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_sensorPos(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_sensorVel(m, d)
+        return self.measure()
+
+    def positions(self) -> tuple[float, float, float]:
+        q, (i0, i1, i2) = self.data.qpos, self._q_ids
+        return (q[i0], q[i1], q[i2] if i2 >= 0 else 0.0)
+
+    def coordinates(self) -> np.ndarray:
+        return self.data.qpos
+
+    def describe(self) -> dict:
+        return {"plant": "mujoco", "timestep_s": self.dt}
 
     def skip_position(self) -> float:
         return float(self.data.qpos[self.skip_qpos])
@@ -331,6 +405,81 @@ class MujocoPlant:
     def set_brakes(self, on: np.ndarray) -> None:
         self.model.dof_damping[self.rotor_dof] = (self.p.motor_damping_n_m_s_rad +
                                                   on * self.p.brake_damping_n_m_s_rad)
+
+    # ---------------------------------------------------------------- the sampled run
+    def prepare(self, drum: DrumSchedule, faults: FaultSchedule, brakes: bool) -> None:
+        """Tabulate the run's per-sample model values up front, so that :meth:`apply` does
+        little more than copy rows; rows that do not change are not rewritten."""
+        n = len(drum.theta_ref)
+        self._faults = faults
+        self._brakes = brakes
+        self._drum_ctrl = self.drum_control(drum.theta_ref, drum.omega_ref).tolist()
+        self._vertical = self.vertical_length_table(drum.vertical_length)
+        self._winding = self.winding_table(drum.winding_offset)
+        moving = np.ones(n, dtype=bool)
+        moving[1:] = np.any(np.diff(drum.vertical_length, axis=0) != 0, axis=1) | \
+            np.any(np.diff(drum.winding_offset, axis=0) != 0, axis=1)
+        self._moving = moving.tolist()            # Python bools: cheaper per-sample reads
+        changed = np.ones(n, dtype=bool)
+        changed[1:] = (np.any(np.diff(faults.efficiency, axis=0) != 0, axis=1) |
+                       np.any(np.diff(faults.stuck, axis=0), axis=1))
+        self._fault_changed = changed.tolist()
+        resistance_on = np.any(faults.resistance != 0, axis=1)
+        resistance_on[1:] |= resistance_on[:-1]                 # write the zero after a window
+        self._resistance_on = resistance_on.tolist()
+        self._transmission_on = faults.any_transmission
+
+    def apply(self, k: int) -> None:
+        self._ctrl[self.drum_servo] = self._drum_ctrl[k]
+        if self._moving[k]:
+            self.set_vertical_row(self._vertical[k])
+            self.set_winding_row(self._winding[k])
+        faults = self._faults
+        if self._fault_changed[k]:
+            self.set_efficiency(faults.efficiency[k])
+            self.set_brakes(faults.stuck[k] | self._brakes)
+        if self._resistance_on[k]:
+            self.set_resistance(faults.resistance[k])
+        if self._transmission_on:
+            self.set_transmission(faults.transmission[k])
+
+    def run(self, on_sample: Callable[[int], None], k0: int, k1: int) -> None:
+        """mj_step from sample ``k0`` to ``k1`` (the data must be at t_k0), with ``on_sample``
+        called from the control callback at each sample instant; the full state is checked
+        every CHECK_EVERY_S. Raises RuntimeError if the callback did not run (another
+        callback was put in MuJoCo's slot meanwhile)."""
+        m, d = self.model, self.data
+        gate = _Gate(on_sample, k0, k1, self.period, self.dt)
+        total = (k1 - k0) * self.steps_per_sample
+        chunk = max(self.steps_per_sample, int(round(CHECK_EVERY_S / self.dt)))
+        with dispatch.owning(d, gate, gate.first_time()) as reg:
+            gate.reg = reg
+            done = 0
+            while done < total:
+                steps = min(chunk, total - done)
+                mujoco.mj_step(m, d, nstep=steps)
+                done += steps
+                reg.raise_error()
+                self.check_state()
+        if gate.k != k1:
+            raise RuntimeError(f"the sampled loop ran {gate.k - k0} of {k1 - k0} samples: "
+                               "MuJoCo's control callback was replaced during the run")
+
+    def check_state(self) -> None:
+        """Raise SimulationDiverged if MuJoCo flagged a bad acceleration or the state is
+        not finite."""
+        m, d = self.model, self.data
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or \
+                not np.all(np.isfinite(d.qacc)):
+            bad = int(np.argmax(~np.isfinite(d.qacc))) if not np.all(np.isfinite(d.qacc)) \
+                else 0
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[bad])
+            raise SimulationDiverged(d.time, f"acceleration of {name}", float(d.qacc[bad]))
+        if not np.all(np.isfinite(d.qpos)):
+            bad = int(np.argmax(~np.isfinite(d.qpos)))
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(np.searchsorted(
+                m.jnt_qposadr, bad, side="right") - 1))
+            raise SimulationDiverged(d.time, f"position of {name}", float(d.qpos[bad]))
 
     def set_transmission(self, f_af3: np.ndarray) -> None:
         """Transmission coefficient f_af3 (2,). The nut offset is re-based at each change so

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twin.params import PlantParams
+from twin.plant.params import PlantParams
 
 NOISE_COMPONENTS = 48
 

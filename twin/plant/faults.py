@@ -20,6 +20,7 @@ import numpy as np
 from twin.errors import BadInput
 
 KINDS = ("efficiency", "resistance", "transmission", "stuck")
+FAULT_KEYS = {"actuator", "kind", "magnitude", "start", "stop"}
 ACTUATORS = ("left", "right")
 PAPER_WINDOWS = ((2.5, 4.0), (8.2, 10.1))          # SPEC Sec. 4, paper Sec. 4
 CONDITIONS = {1: None, 2: (0.1, 0.3), 3: (0.1, 0.6), 4: (0.1, 1.0)}   # (z_addf, z_mulf)
@@ -27,37 +28,62 @@ CONDITIONS = {1: None, 2: (0.1, 0.3), 3: (0.1, 0.6), 4: (0.1, 1.0)}   # (z_addf,
 
 @dataclass(frozen=True)
 class Fault:
+    """One EMA fault: ``kind`` on ``actuator`` (left | right) for ``start <= t < stop`` (s).
+
+    ``magnitude``: efficiency: z_mulf in [0, 1] (1 = no torque); resistance: z_addf >= 0,
+    N m (the amplitude of the 5 pi rad/s sine); transmission: the loss in [0, 1), f_af3 =
+    1 - magnitude; stuck: ignored. Checked on construction (BadInput naming the field);
+    the window is checked against the run by :meth:`validate`.
+
+    >>> Fault("right", "efficiency", 0.6, 2.5, 4.0).kind
+    'efficiency'
+    """
+
     actuator: str
     kind: str
     magnitude: float
     start: float
     stop: float
 
-    def validate(self, duration: float, key: str = "faults") -> None:
-        if self.actuator not in ACTUATORS:
+    def __post_init__(self) -> None:
+        self.check("fault")
+
+    def check(self, key: str) -> None:
+        """The fault on its own (not its window against a run)."""
+        if not isinstance(self.actuator, str) or self.actuator not in ACTUATORS:
             raise BadInput(f"{key}.actuator", f"must be one of {', '.join(ACTUATORS)} "
                                               f"(got {self.actuator!r})")
-        if self.kind not in KINDS:
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
             raise BadInput(f"{key}.kind", f"must be one of {', '.join(KINDS)} "
                                           f"(got {self.kind!r})")
+        for name in ("magnitude", "start", "stop"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise BadInput(f"{key}.{name}", f"must be a number (got {v!r})")
+            if not math.isfinite(v):
+                raise BadInput(f"{key}.{name}", f"must be finite (got {v!r})")
         m = self.magnitude
-        if not math.isfinite(m):
-            raise BadInput(f"{key}.magnitude", f"must be finite (got {m!r})")
         if self.kind == "efficiency" and not 0.0 <= m <= 1.0:
             raise BadInput(f"{key}.magnitude", f"efficiency loss z_mulf must be in [0, 1] "
                                                f"(got {m!r})")
         if self.kind == "transmission" and not 0.0 <= m < 1.0:
             raise BadInput(f"{key}.magnitude", f"transmission loss must be in [0, 1) "
                                                f"(got {m!r})")
-        if not (math.isfinite(self.start) and math.isfinite(self.stop)):
-            raise BadInput(f"{key}.start", "start and stop must be finite")
+        if self.kind == "resistance" and not m >= 0.0:
+            raise BadInput(f"{key}.magnitude", f"resistance amplitude z_addf must be >= 0 N m "
+                                               f"(got {m!r})")
+        if self.start < 0.0:
+            raise BadInput(f"{key}.start", f"must be >= 0 s (got {self.start!r})")
         if self.stop <= self.start:
             raise BadInput(f"{key}.stop", f"must be > start (got start {self.start!r}, "
                                           f"stop {self.stop!r})")
-        if self.start < 0.0 or self.stop > duration:
-            raise BadInput(f"{key}.start" if self.start < 0 else f"{key}.stop",
-                           f"window [{self.start:g}, {self.stop:g}] s lies outside the run "
-                           f"[0, {duration:g}] s")
+
+    def validate(self, duration: float, key: str = "faults") -> None:
+        """The fault and its window inside a run of ``duration`` s."""
+        self.check(key)
+        if self.stop > duration:
+            raise BadInput(f"{key}.stop", f"window [{self.start:g}, {self.stop:g}] s lies "
+                                          f"outside the run [0, {duration:g}] s")
 
 
 def condition_faults(condition: int, duration: float | None = None) -> list[Fault]:

@@ -8,12 +8,12 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:                       # annotations only: keep this module light
-    from twin.rollout import Rollout
+from twin.sim.metrics import json_value  # noqa: F401  (re-exported for the writers)
+from twin.sim.rollout import Rollout
 
 TRACE_COLUMNS = ("time_s", "tension_left_n", "tension_right_n", "tension_diff_n",
                  "tension_ratio", "current_cmd_left_a", "current_cmd_right_a",
@@ -68,11 +68,6 @@ def write_trace(r: Rollout, path: str) -> None:
     for row in table:
         w.writerow(["" if np.isnan(x) else f"{x:.10g}" for x in row])
     _write_text(path, buf.getvalue())
-
-
-def json_value(v: Any) -> Any:
-    """JSON has no NaN or infinity: a value that did not come out (or is unbounded) is null."""
-    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def write_json(obj: Any, path: str) -> None:

@@ -1,0 +1,165 @@
+"""The one registry of controllers: name -> class, gains type, tuning search space and the
+rule that maps its tension loop to a slower or faster plant. The command line, scenario
+files, campaigns, ``table2`` and the tuning read it; nothing else lists controller names.
+
+A controller that is not registered is named by its import path, ``package.module:ClassName``
+(the class is constructed with the :class:`~controllers.base.DesignModel`, and with the gains
+as a second argument when gains are given).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from controllers.afodst import AfodstControl, AfodstGains
+from controllers.afsmc import AfsmcControl, AfsmcGains
+from controllers.base import DesignModel, check_controller
+from controllers.none import NoControl
+from controllers.pid import PidControl, PidGains
+
+
+class ControllerError(ValueError):
+    """A controller name or import path that cannot be resolved, or an object that is not a
+    controller. The twin reports it as bad input naming the field."""
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A registered controller.
+
+    ``search_space``: gain path -> (low, high), log-uniform, the box the fair tuning samples
+    (the same number of gains for every tuned controller). ``tension_loop_powers``: gain
+    path -> exponent of the time scale s when the tension loop is mapped to another plant as
+    s C(j omega / s) (proportional gains and rates x s, integral gains x s^2, the loop's own
+    time constants x 1/s); the speed loops are designed from J_hs and K_t and stay.
+    ``tuned``: whether stored tuned gains exist for it (``none`` has no gains)."""
+
+    name: str
+    cls: type
+    gains_type: type | None = None
+    search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    tension_loop_powers: Mapping[str, int] = field(default_factory=dict)
+    summary: str = ""
+
+    @property
+    def tuned(self) -> bool:
+        return self.gains_type is not None
+
+    def build(self, model: DesignModel, gains: Any = None) -> Any:
+        return self.cls(model) if gains is None else self.cls(model, gains)
+
+    def gains_from_dict(self, d: Mapping[str, Any]) -> Any:
+        """The gains dataclass from its ``dataclasses.asdict`` form (a gains file's entry)."""
+        if self.gains_type is None:
+            raise ControllerError(f"{self.name} has no gains")
+        if not isinstance(d, Mapping):
+            raise ControllerError(f"gains for {self.name!r} must be a table of values")
+        from_dict = getattr(self.gains_type, "from_dict", None)
+        try:
+            return from_dict(d) if from_dict else self.gains_type(**d)
+        except (TypeError, ValueError, AttributeError, KeyError) as e:
+            raise ControllerError(f"gains for {self.name!r} do not match its gain set: "
+                                  f"{e}") from None
+
+
+REGISTRY: dict[str, ControllerSpec] = {}
+
+
+def register(spec: ControllerSpec) -> ControllerSpec:
+    if spec.name in REGISTRY:
+        raise ValueError(f"controller {spec.name!r} is already registered")
+    REGISTRY[spec.name] = spec
+    return spec
+
+
+register(ControllerSpec(
+    "none", NoControl, summary="open loop: rotors held by their brakes, no current"))
+register(ControllerSpec(
+    "pid", PidControl, PidGains,
+    search_space={"kp_tension": (0.5, 50.0), "ki_tension": (2.0, 500.0),
+                  "kd_tension": (1e-4, 0.2), "speed_bandwidth_hz": (10.0, 150.0)},
+    tension_loop_powers={"kp_tension": 1, "ki_tension": 2, "derivative_filter_s": -1},
+    summary="PI(D) on dF, equal and opposite speed commands, PI speed loops"))
+register(ControllerSpec(
+    "afsmc", AfsmcControl, AfsmcGains,
+    search_space={"k_af": (0.5, 50.0), "surface_lambda": (1.0, 100.0),
+                  "gamma": (0.1, 100.0), "speed_bandwidth_hz": (10.0, 150.0)},
+    tension_loop_powers={"k_af": 1, "surface_lambda": 1, "gamma": 2, "eta": 1},
+    summary="the paper's baseline: adaptive fuzzy sliding mode, PID speed loops"))
+register(ControllerSpec(
+    "afodst", AfodstControl, AfodstGains,
+    search_space={"dsc.sigma1": (5.0, 500.0), "dsc.sigma2": (50.0, 2000.0),
+                  "dsc.filter_time_s": (5e-4, 2e-2), "dsc.chi_a": (1.0, 500.0)},
+    tension_loop_powers={"dsc.sigma1": 1, "dsc.eta1": 1, "dsc.varpi1": 1, "dsc.rho1": 1},
+    summary="the paper's scheme: fault observer, fuzzy allocation, dynamic surface control"))
+
+
+def names(tuned_only: bool = False) -> tuple[str, ...]:
+    """Registered names, in registration order."""
+    return tuple(n for n, s in REGISTRY.items() if s.tuned or not tuned_only)
+
+
+def tuned_names() -> tuple[str, ...]:
+    return names(tuned_only=True)
+
+
+def is_import_path(name: str) -> bool:
+    return ":" in name
+
+
+def get(name: str) -> ControllerSpec:
+    """The registered controller ``name``."""
+    try:
+        return REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ControllerError(f"unknown controller {name!r} (registered: "
+                              f"{', '.join(REGISTRY)}; or give package.module:ClassName)"
+                              ) from None
+
+
+def import_class(path: str) -> type:
+    """The class at ``package.module:ClassName``; ControllerError if it cannot be imported
+    or is not a class."""
+    module_name, _, attr = path.partition(":")
+    if not module_name or not attr:
+        raise ControllerError(f"{path!r} is not package.module:ClassName")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as e:    # an import path runs user code: any failure is the user's input
+        raise ControllerError(f"cannot import {module_name!r}: {type(e).__name__}: {e}") \
+            from None
+    obj: Any = module
+    for part in attr.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            raise ControllerError(f"{module_name!r} has no {attr!r}")
+    if not isinstance(obj, type):
+        raise ControllerError(f"{path!r} is not a class")
+    return obj
+
+
+def build(name_or_path: str, model: DesignModel, gains: Any = None) -> Any:
+    """A controller by registered name or import path, checked against the protocol."""
+    if isinstance(name_or_path, str) and is_import_path(name_or_path):
+        cls = import_class(name_or_path)
+        try:
+            obj = cls(model) if gains is None else cls(model, gains)
+        except Exception as e:    # user code: report, do not crash the caller
+            raise ControllerError(f"{name_or_path} could not be constructed with the design "
+                                  f"model: {type(e).__name__}: {e}") from None
+    else:
+        obj = get(name_or_path).build(model, gains)
+    try:
+        check_controller(obj)
+    except TypeError as e:
+        raise ControllerError(f"{name_or_path}: {e}") from None
+    return obj
+
+
+def gains_dict(gains: Any) -> dict[str, Any] | None:
+    """A gains dataclass as a plain dict (None stays None)."""
+    return dataclasses.asdict(gains) if dataclasses.is_dataclass(gains) else gains

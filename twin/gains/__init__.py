@@ -1,0 +1,1 @@
+"""Controller gains: the stored defaults, gains files, scaling to other plants, tuning."""

@@ -1,0 +1,1 @@
+"""Front ends: the command line, scenario files, output files and rerun recordings."""

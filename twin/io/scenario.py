@@ -1,0 +1,234 @@
+"""Scenario files (TOML; the format is documented in ``docs/scenarios.md``) and their
+validation. Bad input raises ``BadInput`` naming the key; the CLI turns it into exit code 2.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from controllers import registry
+from twin.api import simulate
+from twin.errors import BadInput
+from twin.plant.faults import FAULT_KEYS, KINDS, Fault, condition_faults
+from twin.plant.params import PRESETS, PlantParams, preset, resolve_overrides
+from twin.sim.runner import PLANTS
+
+TOP_KEYS = {"preset", "controller", "plant", "duration", "seed", "condition",
+            "plant_overrides", "faults"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A run described by data: preset, controller (a registered name or
+    ``package.module:ClassName``), plant, duration (s), seed, the paper's condition (its
+    faults added), parameter overrides and faults.
+
+    >>> sc = Scenario.from_dict({"controller": "pid", "faults": [
+    ...     {"actuator": "right", "kind": "stuck", "start": 1.0, "stop": 2.0}]})
+    >>> sc.controller, sc.faults[0].kind
+    ('pid', 'stuck')
+    >>> Scenario.from_toml(sc.to_toml()) == sc
+    True
+    """
+
+    preset: str = "lab"
+    controller: str = "afodst"
+    plant: str = "mujoco"
+    duration: float = 12.0
+    seed: int = 0
+    condition: int | None = None            # the paper's condition, when faults come from it
+    plant_overrides: dict[str, Any] = field(default_factory=dict)
+    faults: tuple[Fault, ...] = ()
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Scenario:
+        """Parse and validate a scenario from its TOML table form."""
+        sc = parse(data)
+        sc.validate()
+        return sc
+
+    @classmethod
+    def from_toml(cls, text: str) -> Scenario:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise BadInput("scenario", f"not valid TOML: {e}") from None
+        return cls.from_dict(data)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Scenario:
+        """Read, parse and validate a scenario file."""
+        sc = load(path)
+        sc.validate()
+        return sc
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"preset": self.preset, "controller": self.controller,
+                               "plant": self.plant, "duration": self.duration,
+                               "seed": self.seed}
+        if self.condition is not None:
+            out["condition"] = self.condition
+        if self.plant_overrides:
+            out["plant_overrides"] = dict(self.plant_overrides)
+        if self.faults:
+            out["faults"] = [{"actuator": f.actuator, "kind": f.kind,
+                              "magnitude": f.magnitude, "start": f.start, "stop": f.stop}
+                             for f in self.faults]
+        return out
+
+    def to_toml(self) -> str:
+        """The scenario as a TOML file's text (round-trips through :meth:`from_toml`)."""
+        d = self.to_dict()
+        lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()
+                 if k not in ("plant_overrides", "faults")]
+        if "plant_overrides" in d:
+            lines += ["", "[plant_overrides]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in d["plant_overrides"].items()]
+        for f in d.get("faults", []):
+            lines += ["", "[[faults]]"] + [f"{k} = {_toml_value(v)}" for k, v in f.items()]
+        return "\n".join(lines) + "\n"
+
+    # ---------------------------------------------------------------- use
+    def params(self) -> PlantParams:
+        return resolve_overrides(preset(self.preset), self.plant_overrides)
+
+    def fault_list(self) -> list[Fault]:
+        faults = list(self.faults)
+        if self.condition is not None:
+            faults += condition_faults(self.condition, self.duration)
+        return faults
+
+    def with_flags(self, **flags: Any) -> Scenario:
+        """Command-line flags override the file; None means 'not given'."""
+        given = {k: v for k, v in flags.items() if v is not None}
+        out = replace(self, **given)
+        out.validate()
+        return out
+
+    def validate(self) -> None:
+        if self.preset not in PRESETS:
+            raise BadInput("preset", f"unknown preset {self.preset!r} (choose from "
+                                     f"{', '.join(PRESETS)})")
+        if not isinstance(self.controller, str) or not (
+                self.controller in registry.REGISTRY or registry.is_import_path(self.controller)):
+            raise BadInput("controller", f"unknown controller {self.controller!r} (choose "
+                                         f"from {', '.join(registry.names())}, or "
+                                         "package.module:ClassName)")
+        if self.plant not in PLANTS:
+            raise BadInput("plant", f"unknown plant {self.plant!r} (choose from "
+                                    f"{', '.join(PLANTS)})")
+        if isinstance(self.duration, bool) or not isinstance(self.duration, int | float) or \
+                not (math.isfinite(self.duration) and self.duration > 0):
+            raise BadInput("duration", f"must be a positive number of seconds "
+                                       f"(got {self.duration!r})")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise BadInput("seed", f"must be an integer >= 0 (got {self.seed!r})")
+        if self.condition is not None:
+            condition_faults(self.condition)
+        for i, f in enumerate(self.fault_list()):
+            f.validate(self.duration, f"faults[{i}]" if i < len(self.faults) else "condition")
+        p = self.params()
+        if round(self.duration / p.control_period_s) < 1:
+            raise BadInput("duration", f"{self.duration!r} s is shorter than one control "
+                                       f"period ({p.control_period_s:g} s)")
+
+    def simulate(self, gains: Any = None):
+        """Run the scenario (``twin.simulate``) and return the Rollout."""
+        meta = {"condition": self.condition}
+        return simulate(self.params(), self.controller, faults=self.fault_list(),
+                        duration_s=self.duration, seed=self.seed, plant=self.plant,
+                        gains=gains, meta=meta)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    raise TypeError(f"cannot write {v!r} to TOML")
+
+
+def _typed(table: dict, key: str, kind: type | tuple, where: str) -> Any:
+    value = table[key]
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+        names = " or ".join(k.__name__ for k in kinds)
+        raise BadInput(f"{where}{key}", f"must be {names} (got {value!r})")
+    return value
+
+
+def parse(data: dict[str, Any]) -> Scenario:
+    """A Scenario from its TOML table form (types and keys checked; ranges by validate)."""
+    if not isinstance(data, dict):
+        raise BadInput("scenario", f"must be a table (got {type(data).__name__})")
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise BadInput(unknown[0], f"unknown scenario key (allowed: {', '.join(sorted(TOP_KEYS))})")
+    kw: dict[str, Any] = {}
+    for key, kind in (("preset", str), ("controller", str), ("plant", str),
+                      ("duration", (int, float)), ("seed", int), ("condition", int)):
+        if key in data:
+            kw[key] = _typed(data, key, kind, "")
+    if "duration" in kw:
+        kw["duration"] = float(kw["duration"])
+    if "plant_overrides" in data:
+        kw["plant_overrides"] = dict(_typed(data, "plant_overrides", dict, ""))
+    faults = []
+    raw = data.get("faults", [])
+    if not isinstance(raw, list):
+        raise BadInput("faults", "must be an array of tables ([[faults]])")
+    for i, entry in enumerate(raw):
+        where = f"faults[{i}]."
+        if not isinstance(entry, dict):
+            raise BadInput(f"faults[{i}]", "must be a table")
+        extra = sorted(set(entry) - FAULT_KEYS)
+        if extra:
+            raise BadInput(f"{where}{extra[0]}", f"unknown fault key (allowed: "
+                                                 f"{', '.join(sorted(FAULT_KEYS))})")
+        missing = sorted(FAULT_KEYS - set(entry) - {"magnitude"})
+        if missing:
+            raise BadInput(f"{where}{missing[0]}", "is required")
+        kind = _typed(entry, "kind", str, where)
+        if kind not in KINDS:
+            raise BadInput(f"{where}kind", f"must be one of {', '.join(KINDS)} (got {kind!r})")
+        if "magnitude" not in entry and kind != "stuck":
+            raise BadInput(f"{where}magnitude", "is required")
+        values = {"actuator": _typed(entry, "actuator", str, where), "kind": kind,
+                  "magnitude": float(_typed(entry, "magnitude", (int, float), where))
+                  if "magnitude" in entry else 0.0,
+                  "start": float(_typed(entry, "start", (int, float), where)),
+                  "stop": float(_typed(entry, "stop", (int, float), where))}
+        try:
+            faults.append(Fault(**values))
+        except BadInput as e:          # name the entry, not a generic fault
+            raise BadInput(f"faults[{i}]" + e.field.removeprefix("fault"),
+                           str(e).split(": ", 1)[1]) from None
+    kw["faults"] = tuple(faults)
+    return Scenario(**kw)
+
+
+def load(path: str | Path | None) -> Scenario:
+    """Read and parse a scenario file (validated later, once CLI flags are merged)."""
+    if path is None:
+        return Scenario()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise BadInput("--scenario", f"cannot read {str(path)!r}: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise BadInput("--scenario", f"{path} is not a UTF-8 text (TOML) file") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise BadInput("--scenario", f"{path} is not valid TOML: {e}") from None
+    return parse(data)

@@ -1,0 +1,154 @@
+"""One process-wide MuJoCo control callback that routes each call by its ``mjData``.
+
+``mjcb_control`` is a single slot per process, and ``mj_step``, ``mj_forward``,
+``mjd_transitionFD``, ``mujoco.rollout`` and even model compilation call whatever sits in it,
+with whatever model and data they were given, from whatever thread runs them. Swapping the
+slot per run lets one thread's controller be called with another thread's data; and a Python
+callable in the slot makes every compile in the process fail (the bindings find no Python
+object for the compiler's scratch data: "engine error: Python exception raised").
+
+So the slot holds a C function pointer (a ``ctypes`` thunk) while any twin run is in progress:
+it receives raw ``mjModel*``/``mjData*`` pointers, looks the data pointer up among the
+registered runs and returns at once for any other (a compile, a linearization, another
+thread's or a user's own MuJoCo loop). The slot is emptied again (or given back what it held)
+when the last registration ends. While the twin runs, a foreign control callback is not
+called; code of your own can take part through :func:`owning`.
+
+A registration's ``fire()`` runs when the data's time reaches its ``next_t``; exceptions
+cannot cross the C boundary, so one raised by ``fire`` is kept as ``error``, the registration
+goes quiet, and the owner re-raises it after ``mj_step`` returns.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+import threading
+from collections.abc import Callable, Iterator
+
+import mujoco
+
+_CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+
+
+class Registration:
+    """One ``mjData`` routed to ``fire`` (see the module docstring)."""
+
+    __slots__ = ("data", "fire", "next_t", "error")
+
+    def __init__(self, data: mujoco.MjData, fire: Callable[[], None] | None, next_t: float):
+        self.data, self.fire, self.next_t = data, fire, next_t
+        self.error: BaseException | None = None
+
+    def raise_error(self) -> None:
+        if self.error is not None:
+            error, self.error = self.error, None
+            raise error
+
+
+_entries: dict[int, Registration] = {}   # mjData address -> registration
+_lock = threading.Lock()
+_previous: list = [None]                 # what the slot held before the dispatcher
+_holds = [0]                             # blocks inside held(): registrations and compiles
+
+
+def _dispatch(model_ptr: int | None, data_ptr: int | None) -> None:
+    e = _entries.get(data_ptr)
+    if e is not None and e.data.time >= e.next_t:
+        try:
+            e.fire()
+        except BaseException as exc:     # noqa: BLE001  (re-raised by the owner)
+            e.error = exc
+            e.next_t = math.inf
+
+
+_C_DISPATCH = _CALLBACK(_dispatch)       # kept alive for the process's lifetime
+
+
+def _acquire() -> None:
+    """One more user of the dispatcher (call with the lock held); installs it if needed."""
+    _holds[0] += 1
+    current = mujoco.get_mjcb_control()
+    if current is not _C_DISPATCH:
+        _previous[0] = current
+        mujoco.set_mjcb_control(_C_DISPATCH)
+
+
+def _release() -> None:
+    """One user fewer (call with the lock held); the last gives the slot back."""
+    _holds[0] -= 1
+    if _holds[0] == 0 and installed():
+        mujoco.set_mjcb_control(_previous[0])
+        _previous[0] = None
+
+
+@contextlib.contextmanager
+def held() -> Iterator[None]:
+    """Keep the dispatcher in the slot inside the block, e.g. around a model compile, which
+    runs the control callback on scratch data (a Python callable there would make it fail)."""
+    with _lock:
+        _acquire()
+    try:
+        yield
+    finally:
+        with _lock:
+            _release()
+
+
+def installed() -> bool:
+    return mujoco.get_mjcb_control() is _C_DISPATCH
+
+
+@contextlib.contextmanager
+def owning(data: mujoco.MjData, fire: Callable[[], None] | None = None,
+           next_t: float = -math.inf) -> Iterator[Registration]:
+    """Route MuJoCo's control callback for ``data`` to ``fire()`` inside the block (from
+    ``next_t`` on; the registration's ``next_t`` may be moved by ``fire``). With ``fire``
+    None the data is only shielded: no callback reaches it."""
+    key = data._address
+    reg = Registration(data, fire if fire is not None else _nothing,
+                       next_t if fire is not None else math.inf)
+    with _lock:
+        if key in _entries:
+            raise RuntimeError("this MjData is already driven by another sampled loop")
+        _entries[key] = reg
+        _acquire()
+    try:
+        yield reg
+    finally:
+        with _lock:
+            _entries.pop(key, None)
+            _release()
+
+
+def _nothing() -> None:
+    pass
+
+
+def inert(data: mujoco.MjData) -> contextlib.AbstractContextManager[Registration]:
+    """Shield ``data`` inside the block: the twin's own forward passes, linearizations and
+    equilibrium solves reach no control callback, whoever's sits in the slot."""
+    return owning(data)
+
+
+@contextlib.contextmanager
+def suspended() -> Iterator[None]:
+    """Empty the control slot for the block (bare-``mj_step`` benchmarks); refused while a
+    run is in progress."""
+    with _lock:
+        if _holds[0]:
+            raise RuntimeError("cannot suspend the control callback while runs are in progress")
+        previous = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(None)
+    try:
+        yield
+    finally:
+        with _lock:
+            mujoco.set_mjcb_control(previous)
+
+
+def compile_xml(xml: str) -> mujoco.MjModel:
+    """``MjModel.from_xml_string`` with the dispatcher held (see :func:`held`)."""
+    with held():
+        return mujoco.MjModel.from_xml_string(xml)

@@ -1,0 +1,1 @@
+"""The sampled closed loop (one for every plant), its records and metrics."""

@@ -1,0 +1,228 @@
+"""The sampled closed loop, for every plant: the one place where "measure, schedules,
+controller, currents, record" happens, at each 1 kHz sample instant, with the currents held
+(zero-order hold) over the period that follows.
+
+On the MuJoCo plant the sample runs inside MuJoCo's control callback (routed to this loop by
+``twin.plant.dispatch``); on the ODE plant between integration intervals. The loop owns the
+run's seeds (winding disturbance and sensor noise are spawned from one ``SeedSequence``), its
+schedules, the sensor corruption, the divergence check and the records.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import gc
+import math
+import operator
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from controllers.base import Controller, Measurements
+from twin.errors import SimulationDiverged
+from twin.plant.base import Plant
+from twin.plant.faults import Fault, FaultSchedule
+from twin.plant.mjcf import SIDES
+from twin.plant.profile import DrumSchedule
+from twin.sim.rollout import FRAME_EVERY, Rollout
+
+BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
+
+
+def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """(winding disturbance, sensor noise) generators of a run's seed."""
+    winding, sensor = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(winding), np.random.default_rng(sensor)
+
+
+_gc_lock = threading.Lock()
+_gc_paused = [0, False]      # loops running with the collector paused; was it enabled
+
+
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector while any loop of the process is stepping (the
+    controllers' short-lived per-sample objects triggered ~100 collections per 12 s lab run,
+    ~3 % of its wall time; the loop creates no cycles). Counted, so threads compose."""
+    with _gc_lock:
+        if _gc_paused[0] == 0:
+            _gc_paused[1] = gc.isenabled()
+            gc.disable()
+        _gc_paused[0] += 1
+    try:
+        yield
+    finally:
+        with _gc_lock:
+            _gc_paused[0] -= 1
+            if _gc_paused[0] == 0 and _gc_paused[1]:
+                gc.enable()
+
+
+class SampledLoop:
+    """One run of ``controller`` (or of externally given currents) on ``plant``.
+
+    ``sample(k)`` is the per-sample work. :meth:`run_to` drives the plant to a sample; the
+    step-wise API (``twin.Simulation``) instead senses the plant between periods and hands
+    that measurement to the next sample (``presensed``), which gives the same numbers.
+    """
+
+    def __init__(self, plant: Plant, controller: Controller | None, faults: list[Fault],
+                 duration_s: float, seed: int, meta: dict[str, Any] | None = None,
+                 telemetry_keys: dict[str, int] | None = None):
+        p = plant.p
+        self.plant, self.controller = plant, controller
+        self.period = p.control_period_s
+        self.n = n = int(round(duration_s / self.period))
+        times = np.arange(n) * self.period
+        winding_rng, self.rng = seeded_generators(seed)
+        self.drum = DrumSchedule.build(p, times, winding_rng)
+        self.faults = FaultSchedule.build(faults, times)
+        self.brakes = bool(getattr(controller, "brakes_on", False))
+        eq = plant.solve_equilibrium()
+        plant.reset(eq, hold_current=not self.brakes)
+        if controller is not None:
+            controller.reset()
+        if telemetry_keys is None:
+            telemetry_keys = dict(getattr(controller, "telemetry_keys", {}) or {})
+        self.rec = rec = Rollout.empty(n, plant.ncoord, eq.tension_n, telemetry_keys,
+                                       self.period)
+        rec.params = p
+        rec.fault_injected[:] = self.faults.injected()
+        rec.vertical_length_m[:] = self.drum.vertical_length
+        rec.meta = {"preset": p.preset_name,
+                    "controller": getattr(controller, "name", None) if controller else None,
+                    "seed": seed, "duration_s": duration_s, "control_period_s": self.period,
+                    "timestep_s": plant.dt, **(meta or {})}
+        plant.prepare(self.drum, self.faults, self.brakes)
+        self.k = 0
+        self.limit = BLOWUP_FACTOR * max(float(np.abs(eq.tension_n).max()), 1.0)
+        self.noise = p.tension_noise_n
+        self.quantum = 2 * math.pi / p.encoder_counts_per_rev if p.encoder_counts_per_rev \
+            else 0.0
+        self.raw = np.zeros((n, 7, 2))        # Measurements rows, as the controller saw them
+        self.q = np.zeros((n, 3))
+        self.u = rec.current_cmd_a
+        # Telemetry rows are kept as the controller's own values (a tuple per sample) and
+        # unpacked once in finish(): a numpy row write per key and sample cost ~0.35 us each.
+        keys = list(rec.telemetry)
+        self.telemetry_rows: list[tuple] = []
+        self.telemetry_of = (operator.itemgetter(*keys) if len(keys) > 1 else
+                             (lambda tel, key=keys[0]: (tel[key],)) if keys else None)
+        # a sample the controller skipped (externally given currents): NaN of each key's width
+        self.no_telemetry = tuple((math.nan,) * a.shape[1] if a.ndim > 1 else math.nan
+                                  for a in rec.telemetry.values())
+        self.presensed: Measurements | None = None   # the step-wise API's measurement
+        self.currents: np.ndarray | None = None      # externally given currents (no controller)
+        self.wall_s = 0.0
+
+    # ---------------------------------------------------------------- per sample
+    def sample(self, k: int) -> None:
+        plant = self.plant
+        y = self.presensed
+        if y is None:
+            # the sensors as computed before the callback, with the model as it was: schedule
+            # changes (e.g. a transmission re-base) act from this sample on
+            y = plant.measure()
+            self.check(k, y)
+            if self.noise or self.quantum:
+                y = self.corrupt(y)
+        plant.apply(k)
+        controller = self.controller
+        external = self.currents is not None
+        u = self.currents if external else controller.step(k * self.period, y)
+        plant.set_currents(u)
+        self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
+            [getattr(y, f.name) for f in dataclasses.fields(y)])
+        self.u[k] = u
+        self.q[k] = plant.positions()
+        if self.telemetry_of is not None:
+            self.telemetry_rows.append(self.telemetry_of(controller.telemetry) if not external
+                                       else self.no_telemetry)
+        if k % FRAME_EVERY == 0:
+            self.rec.frame_qpos[k // FRAME_EVERY] = plant.coordinates()
+        self.k = k + 1
+
+    def check(self, k: int, y: Measurements) -> None:
+        """The run has diverged if a rope tension exceeds BLOWUP_FACTOR static tensions."""
+        t0, t1 = y.tension_n.tolist()
+        if not (abs(t0) < self.limit and abs(t1) < self.limit):
+            bad = 0 if not abs(t0) < self.limit else 1
+            raise SimulationDiverged(k * self.period, f"{SIDES[bad]} rope tension (N)",
+                                     float(y.tension_n[bad]))
+
+    def corrupt(self, y: Measurements) -> Measurements:
+        """Sensor noise (seeded) and encoder quantization, on a copy."""
+        y = y.copy()
+        if self.noise:
+            y.tension_n += self.noise * self.rng.standard_normal(2)
+        if self.quantum:
+            y.motor_angle_rad[:] = np.round(y.motor_angle_rad / self.quantum) * self.quantum
+        return y
+
+    # ---------------------------------------------------------------- driving
+    def run_to(self, k1: int) -> None:
+        """Run samples ``self.k`` .. ``k1 - 1`` (the plant ends at t_k1)."""
+        t0 = time.perf_counter()
+        try:
+            self.plant.run(self.sample, self.k, k1)
+        finally:
+            self.wall_s += time.perf_counter() - t0
+
+    def sense(self) -> Measurements:
+        """The measurement of the next sample, taken now (between periods), corrupted as the
+        sample would corrupt it; the next sample uses it instead of measuring again."""
+        y = self.plant.sense()
+        self.check(self.k, y)
+        y = self.corrupt(y) if (self.noise or self.quantum) else y.copy()
+        self.presensed = y
+        return y
+
+    def finish(self, strict: bool = True) -> Rollout:
+        """Unpack the raw buffers into the record, for the samples run so far (after a
+        failure too: ``strict=False`` leaves telemetry that cannot be unpacked as NaN instead
+        of raising). May be called again as the run goes on."""
+        rec, n, raw = self.rec, self.k, self.raw
+        rec.samples_done = n
+        rec.wall_s = self.wall_s
+        rec.meta.update(self.plant.describe())
+        rec.tension_n[:n] = raw[:n, 0]
+        rec.motor_speed_rad_s[:n] = raw[:n, 2]
+        rec.carriage_m[:n] = raw[:n, 3]
+        rec.ema_force_n[:n] = raw[:n, 5]
+        rec.current_a[:n] = raw[:n, 6]
+        rec.skip_position_m[:n] = self.q[:n, 0]
+        rec.skip_roll_rad[:n] = self.q[:n, 1]
+        rec.drum_angle_rad[:n] = self.q[:n, 2]
+        rec.motor_torque_n_m[:n] = (self.plant.p.torque_constant_n_m_a *
+                                    self.faults.efficiency[:n] * raw[:n, 6])
+        rows = self.telemetry_rows
+        for j, (key, arr) in enumerate(rec.telemetry.items()):
+            if not rows:
+                break
+            try:
+                arr[:len(rows)] = np.array([row[j] for row in rows], dtype=float)
+            except ValueError as e:
+                # a value whose shape changed between steps; when the run failed anyway the
+                # telemetry is dropped (NaN) so the original error is the one raised
+                if strict:
+                    raise ValueError(f"telemetry {key!r}: the controller's values do not "
+                                     f"fit a {arr.shape[1:] or 'scalar'} record: {e}") from None
+        return rec
+
+
+def run_loop(loop: SampledLoop) -> Rollout:
+    """Run ``loop`` to the end of its duration and return its record (for a diverged run, the
+    error carries the record of what ran as ``rollout``)."""
+    try:
+        with collector_paused():
+            loop.run_to(loop.n)
+    except BaseException as e:
+        rec = loop.finish(strict=False)
+        if isinstance(e, SimulationDiverged):
+            e.rollout = rec
+        raise
+    return loop.finish()

@@ -1,0 +1,1 @@
+"""Studies built on the API: MJCF-vs-ODE validation, Table 2, fault campaigns, benchmarks."""
