@@ -11,8 +11,9 @@ from concurrent.futures import Executor, Future, ThreadPoolExecutor
 import pytest
 
 from controllers import PidGains
-from twin import campaign
+from twin.studies import campaign
 from twin.studies.campaign import CampaignSpec, run_campaign, summarize
+from twin.io import cli
 from twin.io.cli import main
 from twin.errors import BadInput, SimulationDiverged
 from twin.studies.executors import case_seed, make_executor
@@ -147,7 +148,7 @@ def _cli_inline(monkeypatch, keep):
         return FakeRunner()(task)
 
     monkeypatch.setattr(campaign, "run_case", runner)
-    monkeypatch.setattr(campaign, "make_executor", lambda scheduler, workers: Inline())
+    monkeypatch.setattr(cli, "make_executor", lambda scheduler, workers: Inline())
     return seen
 
 
@@ -188,11 +189,11 @@ def test_seeds_differ_per_case_and_reproduce():
 def test_the_runner_uses_the_case_seed(monkeypatch):
     seen = []
 
-    def fake_simulate(p, controller, faults, duration_s, seed, meta=None):
+    def fake_run(p, controller, faults, duration_s, seed, meta=None):
         seen.append((seed, faults, duration_s, p.skip_mass_kg, controller.g))
         raise SimulationDiverged(0.5, "right rope tension (N)", 1e9)
 
-    monkeypatch.setattr("twin.rollout.simulate", fake_simulate)
+    monkeypatch.setattr(campaign, "run", fake_run)
     spec = CampaignSpec(duration_s=3.0, window_s=1.0, controllers=("pid",),
                         kinds=("transmission",), sides=("left",),
                         magnitudes={"transmission": (0.3,)}, onsets_s=(1.5,), loads=(2.0,))

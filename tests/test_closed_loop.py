@@ -5,14 +5,14 @@ import pytest
 
 from twin.plant.faults import condition_faults
 from twin.plant.params import PRESETS
-from twin.rollout import make_controller, simulate
+from twin import make_controller, simulate
 from twin.studies.table2 import PAPER_WINDOWS
 
 
 @pytest.fixture(scope="module")
 def afodst_condition_4():
     p = PRESETS["lab"]
-    return simulate(p, make_controller("afodst", p), condition_faults(4), 12.0)
+    return simulate(p, make_controller("afodst", p), faults=condition_faults(4), duration_s=12.0)
 
 
 def test_speed_error_stays_inside_the_barrier(afodst_condition_4):
@@ -46,5 +46,5 @@ def test_allocation_moves_to_the_healthy_left_ema_during_faults(afodst_condition
 def test_afsmc_runs_all_conditions_without_diverging():
     p = PRESETS["lab"]
     for k in (1, 4):
-        r = simulate(p, make_controller("afsmc", p), condition_faults(k), 12.0)
+        r = simulate(p, make_controller("afsmc", p), faults=condition_faults(k), duration_s=12.0)
         assert r.samples_done == 12000 and np.all(np.isfinite(r.tension_n))

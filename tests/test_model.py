@@ -119,7 +119,8 @@ def test_tendon_armature_needs_one_tree():
 
 def test_timestep_choice_and_refusal(lab):
     from twin.errors import BadInput
-    from twin.plant import ACCURACY_OMEGA_DT, STABILITY_OMEGA_DT, highest_frequency_rad_s
+    from twin.plant.mujoco_plant import (ACCURACY_OMEGA_DT, STABILITY_OMEGA_DT,
+                                         highest_frequency_rad_s)
 
     w = highest_frequency_rad_s(lab)
     dt = choose_timestep(lab)

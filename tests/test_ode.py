@@ -13,14 +13,15 @@ import pytest
 
 from controllers.none import NoControl
 from controllers.pid import PidControl, PidGains
-from twin import ode
+from twin.plant import ode_plant as ode
 from twin.io.cli import main
 from twin.plant.faults import Fault, condition_faults
 from twin.plant.mjcf import build_xml
 from twin.plant.modes import natural_frequencies_hz
 from twin.plant.params import PRESETS
 from twin.plant.mujoco_plant import MujocoPlant, stiffness_and_mass
-from twin.rollout import design_model, make_controller, simulate
+from twin import design_model, make_controller, simulate
+from twin.sim.runner import run
 from twin.studies.validate import CurrentStep, nrmse
 
 HAS_DRIVETRAIN_FRICTION = "drivetrain_friction_n_m" in {
@@ -173,8 +174,8 @@ def test_expm_matches_solve_ivp_reference(lab):
               0.05, 0.2), Fault("left", "transmission", 0.4, 0.08, 0.16),
               Fault("left", "stuck", 0.0, 0.1, 0.14)]
     for make in (lambda: pid(p), NoControl):
-        fast = ode.simulate_ode(p, make(), faults, 0.25, 0, method="expm")
-        ref = ode.simulate_ode(p, make(), faults, 0.25, 0, method="Radau")
+        fast = run(p, make(), faults, 0.25, 0, plant="ode", method="expm")
+        ref = run(p, make(), faults, 0.25, 0, plant="ode", method="Radau")
         assert fast.meta["ode_method"] == "expm" and ref.meta["ode_method"] == "Radau"
         moved = np.ptp(ref.tension_n[:, 0])
         assert moved > 1e-3                              # the case is not trivially at rest
@@ -216,13 +217,13 @@ def test_drivetrain_friction_is_coulomb(lab):
     p = lab.replace(hoist_distance_m=0.0, drivetrain_friction_n_m=0.05)
     kt = p.torque_constant_n_m_a
     eps = ode.FRICTION_SMOOTHING * p.hoist_speed_m_s / p.transmission_m_rad
-    below = ode.simulate_ode(p, CurrentStep(0.5 * 0.05 / kt), [], 0.3)
+    below = simulate(p, CurrentStep(0.5 * 0.05 / kt), faults=[], duration_s=0.3, plant="ode")
     assert below.meta["ode_method"] == "LSODA"
     assert np.abs(below.motor_speed_rad_s[:, 0]).max() < eps * math.atanh(0.6)
-    above = ode.simulate_ode(p, CurrentStep(2.0 * 0.05 / kt), [], 0.3)
+    above = simulate(p, CurrentStep(2.0 * 0.05 / kt), faults=[], duration_s=0.3, plant="ode")
     assert np.abs(above.motor_speed_rad_s[:, 0]).max() > 100 * eps
-    fast = ode.simulate_ode(p, pid(p), [], 0.3, method="LSODA")
-    ref = ode.simulate_ode(p, pid(p), [], 0.3, method="Radau")
+    fast = run(p, pid(p), [], 0.3, plant="ode", method="LSODA")
+    ref = run(p, pid(p), [], 0.3, plant="ode", method="Radau")
     np.testing.assert_allclose(fast.tension_n, ref.tension_n, rtol=0, atol=1e-4)
     with pytest.raises(Exception, match="expm needs a linear plant"):
         ode.OdePlant(p, method="expm")
@@ -239,9 +240,8 @@ def test_friction_regularization_holds_at_breakaway(lab):
 
     p = lab.replace(rope_segments=1, hoist_distance_m=0.0)
     amp = STICK_SLIP_OVERDRIVE * p.drivetrain_friction_n_m / p.torque_constant_n_m_a
-    od = ode.simulate_ode(p, SineCurrent(amp, STICK_SLIP_HZ), [], STICK_SLIP_S)
-    fine = simulate(p.replace(timestep_s=p.control_period_s / 40),
-                    SineCurrent(amp, STICK_SLIP_HZ), [], STICK_SLIP_S)
+    od = simulate(p, SineCurrent(amp, STICK_SLIP_HZ), faults=[], duration_s=STICK_SLIP_S, plant="ode")
+    fine = simulate(p.replace(timestep_s=p.control_period_s / 40), SineCurrent(amp, STICK_SLIP_HZ), faults=[], duration_s=STICK_SLIP_S)
     assert np.ptp(tension_diff(fine)) > 0.1                       # it stuck and slipped
     assert nrmse(tension_diff(od), tension_diff(fine)) < 0.015
 
@@ -252,8 +252,8 @@ def test_ode_run_agrees_with_mujoco_twin(lab, controller):
     gains): closed-loop rms within 10 % and the traces within 1 % of their range."""
     p = frictionless(lab)
     make = NoControl if controller == "none" else (lambda: pid(p))
-    mj = simulate(p, make(), [], 12.0, seed=3)
-    od = ode.simulate_ode(p, make(), [], 12.0, seed=3)
+    mj = simulate(p, make(), faults=[], duration_s=12.0, seed=3)
+    od = simulate(p, make(), faults=[], duration_s=12.0, seed=3, plant="ode")
     assert od.samples_done == mj.samples_done == 12000
     assert od.frame_qpos.shape[1] == ode.OdeModel(p).n == mj.frame_qpos.shape[1]
     rms_mj, rms_od = mj.metrics()["rms_n"], od.metrics()["rms_n"]
@@ -273,8 +273,8 @@ def test_tuned_controllers_agree_with_ode_with_friction(lab, controller):
     two plants (measured: PID 0.8 % and 3.0 %, AFSMC 1.2 % and 5.1 %; AFODST is compared over
     seeds below). These loops stay close to the ODE run by run with friction; the residual is
     MuJoCo's step error at the stick-slip transitions."""
-    mj = simulate(lab, make_controller(controller, lab), [], 12.0, seed=3)
-    od = ode.simulate_ode(lab, make_controller(controller, lab), [], 12.0, seed=3)
+    mj = simulate(lab, make_controller(controller, lab), faults=[], duration_s=12.0, seed=3)
+    od = simulate(lab, make_controller(controller, lab), faults=[], duration_s=12.0, seed=3, plant="ode")
     assert od.metrics()["rms_n"] == pytest.approx(mj.metrics()["rms_n"], rel=0.05)
     assert nrmse(tension_diff(mj), tension_diff(od)) < 0.10
 
@@ -307,9 +307,9 @@ def test_afodst_closed_loop_with_friction_agrees_with_ode():
 def test_same_seed_same_run_other_seed_other_winding(lab):
     p = frictionless(lab).replace(hoist_start_s=0.05, hoist_accel_m_s2=2.0,
                                   winding_noise_m=5e-5)
-    a = ode.simulate_ode(p, NoControl(), [], 0.6, seed=7)
-    b = ode.simulate_ode(p, NoControl(), [], 0.6, seed=7)
-    c = ode.simulate_ode(p, NoControl(), [], 0.6, seed=8)
+    a = simulate(p, NoControl(), faults=[], duration_s=0.6, seed=7, plant="ode")
+    b = simulate(p, NoControl(), faults=[], duration_s=0.6, seed=7, plant="ode")
+    c = simulate(p, NoControl(), faults=[], duration_s=0.6, seed=8, plant="ode")
     np.testing.assert_array_equal(a.tension_n, b.tension_n)
     assert np.abs(a.tension_n - c.tension_n).max() > 1e-4
 

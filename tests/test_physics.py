@@ -12,7 +12,7 @@ from twin.plant.faults import Fault, condition_faults
 from twin.plant.mjcf import FREE, BuildOptions
 from twin.plant.params import PRESETS
 from twin.plant.mujoco_plant import MujocoPlant, stiffness_and_mass
-from twin.rollout import design_model, simulate
+from twin import design_model, simulate
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
@@ -109,7 +109,7 @@ def test_energy_check_would_catch_damping(lab):
 
 def test_skip_travels_drum_radius_times_angle(lab):
     p = quiet(lab, drum_radius_mismatch=0.0)
-    r = simulate(p, NoControl(), [], 12.0)
+    r = simulate(p, NoControl(), faults=[], duration_s=12.0)
     theta = r.drum_angle_rad[-1]
     travel = r.skip_position_m[-1] - r.skip_position_m[0]
     assert theta * p.drum_radius_m == pytest.approx(p.hoist_distance_m, rel=2e-3)
@@ -122,7 +122,7 @@ def test_skip_travels_drum_radius_times_angle(lab):
 
 
 def _pid_run(p, faults, duration=1.0):
-    return simulate(p, PidControl(design_model(p)), faults, duration)
+    return simulate(p, PidControl(design_model(p)), faults=faults, duration_s=duration)
 
 
 def test_efficiency_fault_removes_torque_only_in_window(lab):
@@ -164,32 +164,32 @@ def test_transmission_fault_keeps_ema_force_continuous(lab):
 
 
 def test_same_seed_same_trace_other_seed_differs(lab):
-    a = simulate(lab, NoControl(), [], 3.0, seed=7)
-    b = simulate(lab, NoControl(), [], 3.0, seed=7)
-    c = simulate(lab, NoControl(), [], 3.0, seed=8)
+    a = simulate(lab, NoControl(), faults=[], duration_s=3.0, seed=7)
+    b = simulate(lab, NoControl(), faults=[], duration_s=3.0, seed=7)
+    c = simulate(lab, NoControl(), faults=[], duration_s=3.0, seed=8)
     np.testing.assert_array_equal(a.tension_n, b.tension_n)
     assert not np.array_equal(a.tension_n, c.tension_n)
 
 
 def test_pid_keeps_condition_1_well_within_band(lab):
-    r = simulate(lab, PidControl(design_model(lab)), [], 12.0)
+    r = simulate(lab, PidControl(design_model(lab)), faults=[], duration_s=12.0)
     assert r.samples_done == 12000
     assert r.metrics()["max_ratio"] < 0.05
     # and control matters: the braked rig leaves the band
-    assert simulate(lab, NoControl(), [], 12.0).metrics()["max_ratio"] > 0.10
+    assert simulate(lab, NoControl(), faults=[], duration_s=12.0).metrics()["max_ratio"] > 0.10
 
 
 def test_divergence_stops_with_time_and_quantity(lab, monkeypatch):
-    from twin import rollout
     from twin.errors import SimulationDiverged
+    from twin.sim import runner
 
     # bypass the time-step guard with a step past the stability limit (omega dt ~ 2.3)
-    monkeypatch.setattr(rollout.MujocoPlant, "from_params",
+    monkeypatch.setattr(runner.MujocoPlant, "from_params",
                         classmethod(lambda cls, p, opts=FREE: cls(p, 1e-3, opts)))
     undamped = lab.replace(rope_damping_time_s=0.0, link_damping_n_s_m=0.0,
                            ema_damping_n_s_m=0.0)
     with pytest.raises(SimulationDiverged, match=r"t = \d+\.\d+ s: .*= ") as err:
-        simulate(undamped, PidControl(design_model(undamped)), [], 5.0)
+        simulate(undamped, PidControl(design_model(undamped)), faults=[], duration_s=5.0)
     assert 0 < err.value.time_s < 5.0
     import gc
     assert gc.isenabled()                  # the rollout paused the collector; it is back on
@@ -217,6 +217,6 @@ class _ShapeShifter:
 
 def test_a_failed_run_raises_its_own_error_not_a_telemetry_one(lab):
     with pytest.raises(RuntimeError, match="controller failed"):
-        simulate(lab, _ShapeShifter(fail_at=20), [], 0.1)
+        simulate(lab, _ShapeShifter(fail_at=20), faults=[], duration_s=0.1)
     with pytest.raises(ValueError, match="telemetry 'x'"):        # a run that completes
-        simulate(lab, _ShapeShifter(), [], 0.1)
+        simulate(lab, _ShapeShifter(), faults=[], duration_s=0.1)

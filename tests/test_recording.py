@@ -11,13 +11,14 @@ import rerun as rr
 
 import controllers
 from controllers.base import Measurements
-from twin import recording
+from twin.io import recording
 from twin.errors import BadInput, SimulationDiverged
 from twin.plant.faults import Fault
 from twin.io.outputs import TRACE_COLUMNS, trace_table
 from twin.plant.params import PRESETS
 from twin.plant.mujoco_plant import choose_timestep
-from twin.rollout import FRAME_EVERY, design_model, simulate
+from twin import design_model, simulate
+from twin.sim.rollout import FRAME_EVERY
 
 LAB = PRESETS["lab"]
 DT = choose_timestep(LAB)
@@ -35,8 +36,7 @@ def pid_run():
     0.5 s), so carriages, skip and drum all move."""
     faults = [Fault("right", "efficiency", 1.0, 1.0, 1.5),
               Fault("right", "resistance", 0.1, 1.0, 1.5)]
-    return simulate(LAB, controllers.PidControl(design_model(LAB)), faults, 1.5,
-                    meta=_meta("pid"))
+    return simulate(LAB, controllers.PidControl(design_model(LAB)), faults=faults, duration_s=1.5, meta=_meta("pid"))
 
 
 class _Diverging:
@@ -133,7 +133,7 @@ def test_tension_series_one_row_per_sample_matching_the_trace(pid_run, tmp_path)
 
 
 def test_telemetry_maps_two_columns_to_left_right(tmp_path):
-    r = simulate(LAB, _Diverging(), [], 0.3, meta=_meta("pid"))
+    r = simulate(LAB, _Diverging(), faults=[], duration_s=0.3, meta=_meta("pid"))
     out = tmp_path / "telemetry.rrd"
     recording.write_recording(r, out, LAB)
     chunks = _chunks(out)
@@ -234,7 +234,7 @@ def test_blueprint_is_stored(pid_run, tmp_path):
 
 def test_failed_run_leaves_a_readable_recording_with_its_error(tmp_path):
     with pytest.raises(SimulationDiverged) as info:
-        simulate(LAB, _Diverging(at_s=0.4), [], 1.0, meta=_meta("pid"))
+        simulate(LAB, _Diverging(at_s=0.4), faults=[], duration_s=1.0, meta=_meta("pid"))
     partial = info.value.rollout
     assert partial.samples_done == 400
     out = tmp_path / "failed.rrd"
@@ -304,7 +304,7 @@ def test_ode_frames_give_a_note_not_a_scene(pid_run, tmp_path):
 
 
 def test_comparison_puts_each_controller_under_its_prefix(pid_run, tmp_path):
-    none = simulate(LAB, controllers.NoControl(), [], 1.5, meta=_meta("none"))
+    none = simulate(LAB, controllers.NoControl(), faults=[], duration_s=1.5, meta=_meta("none"))
     out = tmp_path / "cmp.rrd"
     recording.write_comparison({"pid": pid_run, "none": none}, out, LAB)
     chunks = _chunks(out)

@@ -2,7 +2,7 @@
 
 import json
 
-from twin import table2
+from twin.studies import table2
 from twin.io.cli import main
 
 

@@ -7,26 +7,28 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import pytest
 
-from twin import tuning
+from controllers import registry
+from twin import make_controller, simulate
+from twin.gains import store, tuning
+from twin.gains.scaling import scaled, with_point
 from twin.io.cli import main
-from twin.rollout import make_controller
 
 
 def test_candidates_are_reproducible_and_inside_the_box():
     a, b = tuning.candidates("afsmc", 8), tuning.candidates("afsmc", 8)
     assert a == b
     for point in a:
-        for path, (lo, hi) in tuning.SPACES["afsmc"].items():
+        for path, (lo, hi) in tuning.space("afsmc").items():
             assert lo <= point[path] <= hi
     assert len({tuple(p.values()) for p in a}) == 8
 
 
 def test_same_budget_and_number_of_gains_for_every_controller():
-    assert {len(space) for space in tuning.SPACES.values()} == {4}
+    assert {len(tuning.space(c)) for c in registry.tuned_names()} == {4}
 
 
 def test_nested_gain_paths():
-    g = tuning._with_point(tuning.base_gains("afodst"), {"dsc.sigma1": 12.5})
+    g = with_point(tuning.base_gains("afodst"), {"dsc.sigma1": 12.5})
     assert g.dsc.sigma1 == 12.5 and g.observer == tuning.base_gains("afodst").observer
 
 
@@ -40,26 +42,26 @@ def test_tiny_budget_improves_on_the_starting_point(tmp_path):
     # the stored gains reproduce the scored objective
     out = tmp_path / "gains.json"
     tuning.save({"afodst": res}, "test", out)
-    from twin.gains.store import gains_from_file
-    g = gains_from_file("afodst", out)
+    g = store.gains_from_file("afodst", out)
     assert tuning.objective("afodst", g, tuning.PRESETS["lab"]) == pytest.approx(
         res["objective_rms_n"], rel=1e-12)
 
 
 def test_threads_do_not_share_the_control_callback():
-    from twin.rollout import simulate
     p = tuning.PRESETS["lab"]
-    serial = [simulate(p, make_controller(c, p), [], 1.0).tension_n for c in ("pid", "afsmc")]
+
+    def tensions(c):
+        return simulate(p, make_controller(c, p), duration_s=1.0).tension_n
+    serial = [tensions(c) for c in ("pid", "afsmc")]
     with ThreadPoolExecutor(max_workers=2) as ex:
-        threaded = list(ex.map(lambda c: simulate(p, make_controller(c, p), [], 1.0).tension_n,
-                               ("pid", "afsmc")))
+        threaded = list(ex.map(tensions, ("pid", "afsmc")))
     for a, b in zip(serial, threaded, strict=True):
         assert (a == b).all()
 
 
 def test_run_accepts_a_gains_file(tmp_path, capsys):
     out = tmp_path / "g.json"
-    gains = tuning._with_point(tuning.base_gains("pid"), {"kp_tension": 1.25})
+    gains = with_point(tuning.base_gains("pid"), {"kp_tension": 1.25})
     import dataclasses
     out.write_text(json.dumps({"controllers": {"pid": {"gains": dataclasses.asdict(gains)}}}))
     c = make_controller("pid", tuning.PRESETS["lab"], str(out))
@@ -76,7 +78,7 @@ def test_preset_scale_search_on_the_lab_itself():
     assert res["frequency_ratio_scale"] == pytest.approx(1.0)      # the lab against itself
     assert math.isfinite(res["objective_rms_n"])
     assert res["objective_rms_n"] <= res["start_objective_rms_n"]
-    g = tuning.scaled("pid", tuning.base_gains("pid"), 0.5)
+    g = scaled("pid", tuning.base_gains("pid"), 0.5)
     assert g.kp_tension == 0.5 * tuning.base_gains("pid").kp_tension
     assert g.ki_tension == 0.25 * tuning.base_gains("pid").ki_tension
     assert g.kd_tension == tuning.base_gains("pid").kd_tension
@@ -88,7 +90,7 @@ def test_differential_evolution_spends_the_budget_and_never_returns_worse(tmp_pa
         res = tuning.tune("afodst", budget=16, executor=ex, method="de")
     assert res["method"] == "de" and res["evaluations"] == 16     # 8 x (1 + 1 generation)
     assert res["objective_rms_n"] <= res["start_objective_rms_n"]
-    g = tuning._with_point(tuning.base_gains("afodst"), res["tuned"])
+    g = with_point(tuning.base_gains("afodst"), res["tuned"])
     g = dataclasses.replace(g, indicator_ref=res["indicator_ref"], observer=dataclasses.replace(
         g.observer, indicator_deadband=res["indicator_deadband"]))
     assert tuning.objective("afodst", g, tuning.PRESETS["lab"]) == pytest.approx(
@@ -125,9 +127,19 @@ def test_robust_tuning_with_a_tiny_budget_improves_on_the_starting_point():
     assert spec("afodst", g) == res["objective_rms_n"]         # the stored gains were scored
 
 
-def test_robust_tuning_cli_refuses_to_overwrite_the_fair_defaults(tmp_path, capsys):
-    assert main(["tune", "--controller", "pid", "--robust"]) == 2
-    assert "--output" in capsys.readouterr().err
+def test_tune_writes_only_its_output_never_the_stored_defaults(tmp_path, monkeypatch):
+    before = store.stored_path().read_bytes()
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--controller", "pid", "--budget", "1"]) == 0
+    written = json.loads((tmp_path / "tuned_gains.json").read_text())     # the default --output
+    assert "pid" in written["controllers"] and "--budget 1" in written["controllers"]["pid"][
+        "command"]
+    assert store.stored_path().read_bytes() == before
+    assert main(["tune", "--controller", "pid", "--output", str(tmp_path / "no" / "g.json"),
+                 "--budget", "1"]) == 2
+
+
+def test_robust_tuning_cli_refusals(tmp_path, capsys):
     assert main(["tune", "--preset", "deep-shaft", "--robust", "--dry-run"]) == 2
     assert "--robust" in capsys.readouterr().err
     bad = tmp_path / "bad.toml"

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from twin import validate
+from twin.studies import validate
 from twin.plant.params import PRESETS
 
 
@@ -34,11 +34,7 @@ def test_cases_pass_at_stated_tolerances(lab_validation):
 def test_closed_loop_case_names_its_controller(lab_validation):
     res, _ = lab_validation
     (d,) = [c for c in res["cases"] if c["name"].startswith("d.")]
-    name = validate.closed_loop_controller()
-    assert d["controller"] == name
-    assert ("afodst" in d["name"]) == (name == "afodst")
-    if name != "afodst":
-        assert "not available" in d["name"]
+    assert d["controller"] == "afodst" and "afodst" in d["name"]
     assert d["ode_rms_n"] > 0 and d["mujoco_rms_n"] == pytest.approx(d["ode_rms_n"], rel=0.05)
 
 

@@ -46,7 +46,7 @@ from scipy.stats import qmc
 
 from controllers import AfodstGains, registry
 from controllers.lmi import observer_matrix, solve_observer_lmi
-from twin.errors import SimulationDiverged
+from twin.errors import BadInput, SimulationDiverged
 from twin.gains.scaling import plant_scale, scaled, with_point
 from twin.gains.store import stored_gains, write_gains_file
 from twin.plant.faults import Fault

@@ -153,7 +153,6 @@ class MujocoPlant:
         self.data = mujoco.MjData(m)
         self.dt = timestep_s
         self.period = p.control_period_s
-        self.steps_per_sample = steps_per_sample(self.period, timestep_s)
         T = mujoco.mjtObj
         n = p.rope_segments
         self._n = n
@@ -219,6 +218,11 @@ class MujocoPlant:
     @property
     def ncoord(self) -> int:
         return self.model.nq
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Physics steps per control period (BadInput if the period is not a multiple)."""
+        return steps_per_sample(self.period, self.dt)
 
     @property
     def measurement_rows(self) -> np.ndarray:
