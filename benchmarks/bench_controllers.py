@@ -4,9 +4,9 @@ closed loop >= 30x real time."""
 
 import timeit
 
-from twin.plant.params import PRESETS
+from twin import make_controller, simulate
 from twin.plant.mujoco_plant import MujocoPlant
-from twin.rollout import make_controller, simulate
+from twin.plant.params import PRESETS
 
 
 def main() -> None:
@@ -20,7 +20,7 @@ def main() -> None:
         n = 20000
         best = min(timeit.repeat(lambda c=c: c.step(0.0, y), number=n, repeat=3)) / n
         print(f"{name:7s} step {best * 1e6:6.1f} us")
-    walls = [simulate(p, make_controller("afodst", p), [], 12.0).wall_s for _ in range(3)]
+    walls = [simulate(p, "afodst", duration_s=12.0).wall_s for _ in range(3)]
     print(f"afodst closed loop, 12 s lab: {min(walls):.3f} s wall, "
           f"{12.0 / min(walls):.1f}x real time")
 

@@ -16,12 +16,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from controllers import CONTROLLERS
-from twin.plant.faults import condition_faults
-from twin.plant.params import PRESETS
-from twin.plant.mujoco_plant import choose_timestep
+from controllers import registry
+from twin import make_controller, simulate
 from twin.io.recording import write_recording
-from twin.rollout import make_controller, simulate
+from twin.plant.faults import condition_faults
+from twin.plant.mujoco_plant import choose_timestep
+from twin.plant.params import PRESETS
 
 TARGET = 0.10
 
@@ -39,7 +39,7 @@ def import_seconds() -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="lab", choices=sorted(PRESETS))
-    ap.add_argument("--controller", default="pid", choices=sorted(CONTROLLERS))
+    ap.add_argument("--controller", default="pid", choices=registry.names())
     ap.add_argument("--duration", type=float, default=12.0)
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args(argv)
@@ -48,8 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     meta = {"preset": args.preset, "controller": args.controller, "plant": "mujoco",
             "condition": 4,
             "control_period_s": p.control_period_s, "timestep_s": dt}
-    r = simulate(p, make_controller(args.controller, p), condition_faults(4, args.duration),
-                 args.duration, meta=meta)
+    r = simulate(p, make_controller(args.controller, p),
+                 faults=condition_faults(4, args.duration), duration_s=args.duration, meta=meta)
     walls = []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.rrd"

@@ -9,10 +9,10 @@ alone, and the rest (the sampled loop's bookkeeping)."""
 import sys
 import timeit
 
-from twin.studies.bench import bare_step_seconds
-from twin.plant.params import PRESETS
+from twin import make_controller, simulate
 from twin.plant.mujoco_plant import MujocoPlant
-from twin.rollout import make_controller, simulate
+from twin.plant.params import PRESETS
+from twin.studies.bench import bare_step_seconds
 
 
 def callback_floor_seconds(xml: str, nsteps: int, period_s: float) -> float:
@@ -33,10 +33,10 @@ def main(name: str = "afodst", duration_s: float = 12.0) -> None:
     from pyinstrument import Profiler
 
     p = PRESETS["lab"]
-    simulate(p, make_controller(name, p), [], 1.0)           # imports, caches
+    simulate(p, make_controller(name, p), faults=[], duration_s=1.0)           # imports, caches
     prof = Profiler(interval=0.0005)
     prof.start()
-    simulate(p, make_controller(name, p), [], duration_s)
+    simulate(p, make_controller(name, p), faults=[], duration_s=duration_s)
     prof.stop()
     print(prof.output_text(unicode=False, color=False))
 
@@ -47,7 +47,7 @@ def main(name: str = "afodst", duration_s: float = 12.0) -> None:
     n = int(round(duration_s / p.control_period_s))
     bare = bare_step_seconds(xml, nsteps)
     floor = callback_floor_seconds(xml, nsteps, p.control_period_s)
-    wall = min(simulate(p, make_controller(name, p), [], duration_s).wall_s for _ in range(3))
+    wall = min(simulate(p, name, duration_s=duration_s).wall_s for _ in range(3))
     plant.reset(eq, hold_current=True)
     y, c = plant.measure(), make_controller(name, p)
     c.step(0.0, y)

@@ -11,11 +11,11 @@ from concurrent.futures import Executor, Future, ThreadPoolExecutor
 import pytest
 
 from controllers import PidGains
-from twin.studies import campaign
-from twin.studies.campaign import CampaignSpec, run_campaign, summarize
+from twin.errors import BadInput, SimulationDiverged
 from twin.io import cli
 from twin.io.cli import main
-from twin.errors import BadInput, SimulationDiverged
+from twin.studies import campaign
+from twin.studies.campaign import CampaignSpec, run_campaign, summarize
 from twin.studies.executors import case_seed, make_executor
 
 # 3 s lab runs with the fault window inside the run; four cases of two controllers

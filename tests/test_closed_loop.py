@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from twin import make_controller, simulate
 from twin.plant.faults import condition_faults
 from twin.plant.params import PRESETS
-from twin import make_controller, simulate
 from twin.studies.table2 import PAPER_WINDOWS
 
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from twin.plant.mjcf import BuildOptions, build_xml
-from twin.plant.params import PRESETS
 from twin.plant.mujoco_plant import MujocoPlant, choose_timestep, stiffness_and_mass
+from twin.plant.params import PRESETS
 
 
 def _ids(m, kind, *names):
@@ -119,8 +119,11 @@ def test_tendon_armature_needs_one_tree():
 
 def test_timestep_choice_and_refusal(lab):
     from twin.errors import BadInput
-    from twin.plant.mujoco_plant import (ACCURACY_OMEGA_DT, STABILITY_OMEGA_DT,
-                                         highest_frequency_rad_s)
+    from twin.plant.mujoco_plant import (
+        ACCURACY_OMEGA_DT,
+        STABILITY_OMEGA_DT,
+        highest_frequency_rad_s,
+    )
 
     w = highest_frequency_rad_s(lab)
     dt = choose_timestep(lab)

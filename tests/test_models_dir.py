@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from twin.plant.params import PRESETS, params_markdown
 from twin.plant.mujoco_plant import MujocoPlant
+from twin.plant.params import PRESETS, params_markdown
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 

@@ -13,14 +13,14 @@ import pytest
 
 from controllers.none import NoControl
 from controllers.pid import PidControl, PidGains
-from twin.plant import ode_plant as ode
+from twin import design_model, make_controller, simulate
 from twin.io.cli import main
+from twin.plant import ode_plant as ode
 from twin.plant.faults import Fault, condition_faults
 from twin.plant.mjcf import build_xml
 from twin.plant.modes import natural_frequencies_hz
-from twin.plant.params import PRESETS
 from twin.plant.mujoco_plant import MujocoPlant, stiffness_and_mass
-from twin import design_model, make_controller, simulate
+from twin.plant.params import PRESETS
 from twin.sim.runner import run
 from twin.studies.validate import CurrentStep, nrmse
 
@@ -240,8 +240,9 @@ def test_friction_regularization_holds_at_breakaway(lab):
 
     p = lab.replace(rope_segments=1, hoist_distance_m=0.0)
     amp = STICK_SLIP_OVERDRIVE * p.drivetrain_friction_n_m / p.torque_constant_n_m_a
-    od = simulate(p, SineCurrent(amp, STICK_SLIP_HZ), faults=[], duration_s=STICK_SLIP_S, plant="ode")
-    fine = simulate(p.replace(timestep_s=p.control_period_s / 40), SineCurrent(amp, STICK_SLIP_HZ), faults=[], duration_s=STICK_SLIP_S)
+    od = simulate(p, SineCurrent(amp, STICK_SLIP_HZ), duration_s=STICK_SLIP_S, plant="ode")
+    fine = simulate(p.replace(timestep_s=p.control_period_s / 40),
+                    SineCurrent(amp, STICK_SLIP_HZ), duration_s=STICK_SLIP_S)
     assert np.ptp(tension_diff(fine)) > 0.1                       # it stuck and slipped
     assert nrmse(tension_diff(od), tension_diff(fine)) < 0.015
 
@@ -274,7 +275,7 @@ def test_tuned_controllers_agree_with_ode_with_friction(lab, controller):
     seeds below). These loops stay close to the ODE run by run with friction; the residual is
     MuJoCo's step error at the stick-slip transitions."""
     mj = simulate(lab, make_controller(controller, lab), faults=[], duration_s=12.0, seed=3)
-    od = simulate(lab, make_controller(controller, lab), faults=[], duration_s=12.0, seed=3, plant="ode")
+    od = simulate(lab, make_controller(controller, lab), duration_s=12.0, seed=3, plant="ode")
     assert od.metrics()["rms_n"] == pytest.approx(mj.metrics()["rms_n"], rel=0.05)
     assert nrmse(tension_diff(mj), tension_diff(od)) < 0.10
 

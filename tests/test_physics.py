@@ -8,11 +8,11 @@ import pytest
 from conftest import quiet
 
 from controllers import NoControl, PidControl
+from twin import design_model, simulate
 from twin.plant.faults import Fault, condition_faults
 from twin.plant.mjcf import FREE, BuildOptions
-from twin.plant.params import PRESETS
 from twin.plant.mujoco_plant import MujocoPlant, stiffness_and_mass
-from twin import design_model, simulate
+from twin.plant.params import PRESETS
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))

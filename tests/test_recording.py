@@ -11,13 +11,13 @@ import rerun as rr
 
 import controllers
 from controllers.base import Measurements
-from twin.io import recording
-from twin.errors import BadInput, SimulationDiverged
-from twin.plant.faults import Fault
-from twin.io.outputs import TRACE_COLUMNS, trace_table
-from twin.plant.params import PRESETS
-from twin.plant.mujoco_plant import choose_timestep
 from twin import design_model, simulate
+from twin.errors import BadInput, SimulationDiverged
+from twin.io import recording
+from twin.io.outputs import TRACE_COLUMNS, trace_table
+from twin.plant.faults import Fault
+from twin.plant.mujoco_plant import choose_timestep
+from twin.plant.params import PRESETS
 from twin.sim.rollout import FRAME_EVERY
 
 LAB = PRESETS["lab"]
@@ -36,7 +36,8 @@ def pid_run():
     0.5 s), so carriages, skip and drum all move."""
     faults = [Fault("right", "efficiency", 1.0, 1.0, 1.5),
               Fault("right", "resistance", 0.1, 1.0, 1.5)]
-    return simulate(LAB, controllers.PidControl(design_model(LAB)), faults=faults, duration_s=1.5, meta=_meta("pid"))
+    return simulate(LAB, controllers.PidControl(design_model(LAB)), faults=faults,
+                    duration_s=1.5, meta=_meta("pid"))
 
 
 class _Diverging:

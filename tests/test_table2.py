@@ -2,8 +2,8 @@
 
 import json
 
-from twin.studies import table2
 from twin.io.cli import main
+from twin.studies import table2
 
 
 def test_table2_json_markdown_and_figures(tmp_path):

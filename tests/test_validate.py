@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from twin.studies import validate
 from twin.plant.params import PRESETS
+from twin.studies import validate
 
 
 @pytest.fixture(scope="module")

@@ -9,14 +9,14 @@ import sys
 
 import numpy as np
 
+from twin import make_controller, simulate
 from twin.plant.params import PRESETS
-from twin.rollout import make_controller, simulate
 
 
 def main(preset: str, duration_s: float) -> None:
     p = PRESETS[preset]
-    c = make_controller("afodst", p, preset=preset)
-    r = simulate(p, c, [], duration_s, 0)
+    c = make_controller("afodst", p)
+    r = simulate(p, c, faults=[], duration_s=duration_s, seed=0)
     d = c.dsc
     d_f = r.tension_n[:, 0] - r.tension_n[:, 1]
     command = 0.5 * 2 * d.alpha1 * d.g.sigma1 * np.abs(d_f) / d.z

@@ -11,9 +11,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from twin.rollout import make_controller, simulate  # noqa: E402
-from twin.io.scenario import load  # noqa: E402
+from twin import make_controller, simulate  # noqa: E402
 from twin.gains.tuning import preset_scale  # noqa: E402
+from twin.io.scenario import load  # noqa: E402
 
 
 def main(out: str = "docs/deep_shaft/cycle.png") -> None:
@@ -21,7 +21,8 @@ def main(out: str = "docs/deep_shaft/cycle.png") -> None:
     p, faults = sc.params(), sc.fault_list()
     fig, ax = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
     for name in ("none", "pid", "afsmc", "afodst"):
-        r = simulate(p, make_controller(name, p, preset=sc.preset), faults, sc.duration, sc.seed)
+        r = simulate(p, make_controller(name, p), faults=faults, duration_s=sc.duration,
+                     seed=sc.seed)
         m = r.metrics()
         t, tn = r.time_s, r.tension_n
         d_f = tn[:, 0] - tn[:, 1]

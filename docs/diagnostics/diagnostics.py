@@ -38,12 +38,11 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from controllers import AfodstControl, dsc
-from twin import ode
-from twin.plant.faults import condition_faults
-from twin.plant.params import PRESETS
-from twin.plant.mujoco_plant import MujocoPlant
-from twin.rollout import design_model, make_controller, simulate
+from twin import design_model, make_controller, simulate
 from twin.gains.tuning import calibrated_indicator
+from twin.plant.faults import condition_faults
+from twin.plant.mujoco_plant import MujocoPlant
+from twin.plant.params import PRESETS
 
 LAB = PRESETS["lab"]
 _VIRTUAL_SPEEDS = dsc.DynamicSurface.virtual_speeds
@@ -52,7 +51,7 @@ _FROM_PARAMS = MujocoPlant.from_params.__func__
 
 def _afodst(cond: int, seed: int, gains=None, plant=LAB):
     c = AfodstControl(design_model(LAB), gains) if gains else make_controller("afodst", LAB)
-    return simulate(plant, c, condition_faults(cond, 12.0), 12.0, seed)
+    return simulate(plant, c, faults=condition_faults(cond, 12.0), duration_s=12.0, seed=seed)
 
 
 def _feedforward_off(off: bool) -> None:
@@ -110,9 +109,8 @@ def _plants(args: tuple[str, str, int]) -> tuple:
     controller, plant, seed = args
     _feedforward_off(controller == "afodst without feedforward")
     c = make_controller(controller.split()[0], LAB)
-    run = ode.simulate_ode if plant == "ode" else simulate
-    return (controller, plant), (run(LAB, c, condition_faults(2, 12.0), 12.0, seed)
-                                 .metrics()["rms_n"],)
+    r = simulate(LAB, c, faults=condition_faults(2, 12.0), seed=seed, plant=plant)
+    return (controller, plant), (r.metrics()["rms_n"],)
 
 
 def _allocation_held(args: tuple[int, int]) -> tuple:
@@ -126,10 +124,8 @@ def _allocation_held(args: tuple[int, int]) -> tuple:
 def _timestep(args: tuple[str, float, int]) -> tuple:
     plant, dt, seed = args
     c = make_controller("afodst", LAB)
-    if plant == "ode":
-        r = ode.simulate_ode(LAB, c, condition_faults(2, 12.0), 12.0, seed)
-    else:
-        r = simulate(LAB.replace(timestep_s=dt), c, condition_faults(2, 12.0), 12.0, seed)
+    p = LAB if plant == "ode" else LAB.replace(timestep_s=dt)
+    r = simulate(p, c, faults=condition_faults(2, 12.0), seed=seed, plant=plant)
     return (plant, dt), (r.metrics()["rms_n"],)
 
 
@@ -151,7 +147,7 @@ def _deep_allocation(args: tuple[str, int]) -> tuple:
         from twin.io.scenario import load
         sc = load("scenarios/deep_shaft_cycle.toml")
         p = sc.params()
-        g = make_controller("afodst", p, preset=sc.preset).g
+        g = make_controller("afodst", p).g
         if variant != "deep, stored":
             # calibrated on the preset's own no-fault cycle, allocation held at 0.5 meanwhile
             off = dataclasses.replace(g, observer=dataclasses.replace(
@@ -159,7 +155,8 @@ def _deep_allocation(args: tuple[str, int]) -> tuple:
             g = dataclasses.replace(
                 calibrated_indicator(off, p, sc.duration),
                 share_weighted_compensation=variant != "deep, calibrated, full compensation")
-        r = simulate(p, AfodstControl(design_model(p), g), sc.fault_list(), sc.duration, sc.seed)
+        r = simulate(p, AfodstControl(design_model(p), g), faults=sc.fault_list(),
+                     duration_s=sc.duration, seed=sc.seed)
     m = r.metrics()
     return variant, (m["rms_n"], m["max_ratio"], float(np.nanmax(r.telemetry["allocation_mu"])))
 

@@ -33,7 +33,6 @@ faults.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -46,7 +45,7 @@ from scipy.stats import qmc
 
 from controllers import AfodstGains, registry
 from controllers.lmi import observer_matrix, solve_observer_lmi
-from twin.errors import BadInput, SimulationDiverged
+from twin.errors import SimulationDiverged
 from twin.gains.scaling import plant_scale, scaled, with_point
 from twin.gains.store import stored_gains, write_gains_file
 from twin.plant.faults import Fault
@@ -109,26 +108,6 @@ ROBUST_SCENARIOS = (
     FaultScenario("right stuck, 6-7 s", (Fault("right", "stuck", 0.0, 6.0, 7.0),)),
     FaultScenario("left transmission 0.8, 3-5 s", (Fault("left", "transmission", 0.8, 3.0, 5.0),)),
 )
-
-
-def scenarios_from_files(paths: list[str], preset: str) -> tuple[FaultScenario, ...]:
-    """Fault scenarios from scenario TOML files (their faults, paper condition, duration and
-    plant overrides; controller, plant and seed are the tuner's)."""
-    from twin.io.scenario import load
-    out = []
-    for path in paths:
-        try:
-            sc = load(path)
-            sc.validate()
-        except BadInput as e:                  # name the flag and file as well as the key
-            field = "--scenarios" if e.field == "--scenario" else f"{path}: {e.field}"
-            raise BadInput(field, str(e).split(": ", 1)[1]) from None
-        if sc.preset != preset:
-            raise BadInput(f"{path}: preset", f"is {sc.preset!r}, but tuning runs on "
-                                              f"{preset!r}")
-        out.append(FaultScenario(str(path), tuple(sc.fault_list()), sc.duration,
-                                 sc.params() if sc.plant_overrides else None))
-    return tuple(out)
 
 
 def objective(name: str, gains: Any, p: PlantParams, seed: int = TUNING_SEED,

@@ -275,6 +275,25 @@ def cmd_table2(args: argparse.Namespace) -> int:
     return 0
 
 
+def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenario, ...]:
+    """Fault scenarios from scenario TOML files (their faults, paper condition, duration and
+    plant overrides; controller, plant and seed are the tuner's)."""
+    out = []
+    for path in paths:
+        try:
+            sc = load_scenario(path)
+            sc.validate()
+        except BadInput as e:                  # name the flag and file as well as the key
+            field = "--scenarios" if e.field == "--scenario" else f"{path}: {e.field}"
+            raise BadInput(field, str(e).split(": ", 1)[1]) from None
+        if sc.preset != preset:
+            raise BadInput(f"{path}: preset", f"is {sc.preset!r}, but tuning runs on "
+                                              f"{preset!r}")
+        out.append(tuning.FaultScenario(str(path), tuple(sc.fault_list()), sc.duration,
+                                 sc.params() if sc.plant_overrides else None))
+    return tuple(out)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -308,7 +327,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             print(f"wrote {output}", file=sys.stderr)
         return 0
     scenarios = (tuning.ROBUST_SCENARIOS if args.robust else ()) + (
-        tuning.scenarios_from_files(args.scenarios, args.preset) if args.scenarios else ())
+        tuning_scenarios(args.scenarios, args.preset) if args.scenarios else ())
     spec = tuning.Objective(args.preset, scenarios, args.objective)
     unit = " N" if args.objective == "rms" else ""
     results = {}

@@ -43,10 +43,10 @@ import rerun.blueprint as rrb
 from rerun.error_utils import catch_and_log_exceptions
 
 from twin.errors import BadInput
-from twin.sim.metrics import REGULATION_LIMIT
 from twin.plant.mjcf import SIDES, catenary_segments
-from twin.plant.params import PlantParams
 from twin.plant.mujoco_plant import MujocoPlant, choose_timestep
+from twin.plant.params import PlantParams
+from twin.sim.metrics import REGULATION_LIMIT
 from twin.sim.rollout import FRAME_EVERY, Rollout
 
 TIMELINE = "sim_time"

@@ -12,8 +12,8 @@ import scipy.linalg
 
 from twin.plant import dispatch
 from twin.plant.mjcf import BuildOptions
-from twin.plant.params import PlantParams
 from twin.plant.mujoco_plant import MujocoPlant, choose_timestep
+from twin.plant.params import PlantParams
 
 HELD = BuildOptions(drum_held=True, rotors_held=True)
 

@@ -16,12 +16,12 @@ import scipy.linalg
 
 from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
+from twin.plant import dispatch
 from twin.plant.base import Equilibrium
 from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
 from twin.plant.params import PlantParams
 from twin.plant.profile import DrumSchedule
-from twin.plant import dispatch
 
 # Default dt: omega_max dt <= 0.25, the highest mode sampled >= 25 times per period. Set by the
 # closed loop, not the modes (0.5 keeps those within ~1 %): MuJoCo's step is first order in dt

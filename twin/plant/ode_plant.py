@@ -1,5 +1,6 @@
 """The analytic plant: SPEC Sec. 2-4 as ``M(l) q'' + C(l) q' + K(l) q = F(t)``, integrated
-between controller samples. The independent reference for the MuJoCo twin (``twin.studies.validate``).
+between controller samples. The independent reference for the MuJoCo twin
+(``twin.studies.validate``).
 
 Built from the same :class:`~twin.plant.params.PlantParams` as the MJCF, never from the MJCF itself.
 
@@ -94,7 +95,6 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import math
-import time
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -413,7 +413,8 @@ def natural_frequencies_hz(p: PlantParams, segments: int | None = None) -> np.nd
 
 
 class OdePlant:
-    """The ODE plant with the MuJoCo plant's interface (``twin.plant.mujoco_plant.MujocoPlant``): solve and
+    """The ODE plant with the MuJoCo plant's interface (the ``twin.plant.base.Plant``
+    protocol, as ``twin.plant.mujoco_plant.MujocoPlant``): solve and
     reset to the static equilibrium, ``measure()``, the ``set_*`` run-time updates, and
     ``advance()`` over one sample period with every input held.
 

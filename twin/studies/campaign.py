@@ -4,8 +4,8 @@ x conveyance load, for each controller, run on any ``concurrent.futures.Executor
 Each case injects one fault of a fixed window length (``window_s``) starting at its onset, on
 one EMA, into a run of ``duration_s`` seconds of the preset's hoisting profile; the load scales
 the preset's ``skip_mass_kg`` (conveyance plus payload). A case's seed comes from the campaign
-seed and the case's identity alone (:func:`twin.studies.executors.case_seed`), so a case gives the same
-numbers on a process pool, on a Dask cluster, alone or in any grid.
+seed and the case's identity alone (:func:`twin.studies.executors.case_seed`), so a case
+gives the same numbers on a process pool, on a Dask cluster, alone or in any grid.
 
 The table has one row per case. Rows are appended and flushed as cases finish, so an
 interrupted campaign keeps what it finished, and a rerun on the same CSV (``--resume``, the

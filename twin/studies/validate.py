@@ -1,4 +1,4 @@
-"""``hoist-twin validate``: the MuJoCo twin against the analytic ODE plant (``twin.plant.ode_plant``).
+"""``hoist-twin validate``: the MuJoCo twin against the analytic ODE (``twin.plant.ode_plant``).
 
 Every case runs with one rope segment per span, where the MJCF and the ODE describe the same
 physics (SPEC Sec. 8), from the same parameter set, seed and schedules. The ODE is the
@@ -262,9 +262,9 @@ def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = p
         lambda: case_closed_loop(p, preset_name=preset_name), lambda: case_modes(p)]
     if friction_case and getattr(p, "drivetrain_friction_n_m", 0.0) > 0:
         steps.append(lambda: case_stick_slip(p))
-    for run in steps:
+    for step in steps:
         t0 = time.perf_counter()
-        got = run()
+        got = step()
         wall = time.perf_counter() - t0
         for c in got if isinstance(got, list) else [got]:
             cases.append(c)
