@@ -30,13 +30,15 @@ Physics (SPEC Sec. 2-4, N = ``rope_segments`` per span):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import defaultdict
 from dataclasses import dataclass
 
+from twin.plant import rope
 from twin.plant.params import PlantParams
+from twin.plant.rope import SIDES, RopeSegment, catenary_segments
 
-SIDES = ("left", "right")
 PLACEHOLDER_MASS_KG = 1e-9   # MuJoCo needs a positive body mass; these bodies carry none.
 
 
@@ -67,52 +69,20 @@ class BuildOptions:
 FREE = BuildOptions()
 
 
-@dataclass(frozen=True)
-class Segment:
-    side: str
-    span: str          # "catenary" | "vertical"
-    index: int
-    stretch: Combo     # end a minus end b
-    mean: Combo        # (a + b)/2
-
-
-def catenary_segments(p: PlantParams) -> int:
-    """Segments of the catenary: the vertical span's segment length, at least one (N = 1 gives
-    one segment per span, exactly SPEC). A short catenary cut as finely as a kilometre of
-    vertical rope would only add stiff, light segments that shrink the stable time step."""
-    if p.rope_segments == 1:
-        return 1
-    return max(1, round(p.rope_segments * p.catenary_length_m / p.vertical_rope_length_m))
-
-
-def rope_segments(p: PlantParams, opts: BuildOptions = FREE) -> list[Segment]:
-    """Every rope segment's stretch and mean coordinate combinations (see module doc)."""
-    n = p.rope_segments
-    nc = catenary_segments(p)
-    s = p.sin_qx
-    out = []
-    for side, r_wd in zip(SIDES, p.drum_radii_m, strict=True):
-        drum = {} if opts.drum_held else {"drum_hinge": r_wd}
-        sheave_cat = {f"{side}_sheave_hinge": p.sheave_radius_m, f"{side}_carriage_slide": -s}
-        sheave_ver = {f"{side}_sheave_hinge": p.sheave_radius_m, f"{side}_carriage_slide": 1.0}
-        cat = [drum] + [{f"{side}_catenary_node{j}_slide": 1.0} for j in range(1, nc)] + \
-            [sheave_cat]
-        ver = [sheave_ver] + [{f"{side}_vertical_node{j}_slide": 1.0} for j in range(1, n)] + \
-            [{f"{side}_rope_end_slide": 1.0}]
-        for span, nodes in (("catenary", cat), ("vertical", ver)):
-            for k in range(len(nodes) - 1):
-                a, b = nodes[k], nodes[k + 1]
-                out.append(Segment(side, span, k, _add((1, a), (-1, b)),
-                                   _add((0.5, a), (0.5, b))))
-    return out
+def rope_segments(p: PlantParams, opts: BuildOptions = FREE) -> list[RopeSegment]:
+    """Every rope segment (``twin.plant.rope``), with a held drum's coordinate dropped."""
+    if not opts.drum_held:
+        return rope.segments(p)
+    return [dataclasses.replace(seg, a={k: v for k, v in seg.a.items() if k != "drum_hinge"})
+            for seg in rope.segments(p)]
 
 
 def static_weight_forces(p: PlantParams, side: str, opts: BuildOptions) -> Combo:
     """Constant generalized forces: catenary weight and attachment weight (SPEC App. A)."""
-    n, s, g, rho = catenary_segments(p), p.sin_qx, p.gravity_m_s2, p.rope_linear_density_kg_m
+    n, s = catenary_segments(p), p.sin_qx
     r_wd = p.drum_radii_m[SIDES.index(side)]
-    l_seg = p.catenary_length_m / n
-    axial = rho * g * s * l_seg   # weight component along the incline, toward the drum
+    axial = rope.weight(p, rope.segment_length(p, "catenary")) * s   # along the incline
+    g, rho = p.gravity_m_s2, p.rope_linear_density_kg_m
     cos2 = 1.0 - s * s
     terms: list[tuple[float, Combo]] = []
     if not opts.drum_held:
@@ -283,21 +253,18 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
 
     # ---- tendons ----
     L.append('  <tendon>')
-    k_scale = {"catenary": p.catenary_length_m / catenary_segments(p),
-               "vertical": p.vertical_rope_length_m / n}
-    rho = p.rope_linear_density_kg_m
     # Grouped so that the vertical segments' stretch and mass tendons are contiguous: the
     # plant rewrites them at every sample as the rope winds, as slices.
     groups: dict[tuple[str, str], list[str]] = defaultdict(list)
     for seg in rope_segments(p, opts):
-        l_seg = k_scale[seg.span]
-        k = p.rope_ea_n / l_seg
-        name = f"{seg.side}_{seg.span}_segment{seg.index}"
+        l_seg = rope.segment_length(p, seg.span)
+        name = f"{seg.side_name}_{seg.span}_segment{seg.index}"
         groups[seg.span, "stretch"].append(_fixed(
-            name, seg.stretch, f'stiffness="{_g(k)}" damping="{_g(p.rope_damping_time_s * k)}" '
-            f'springlength="0" armature="{_g(rho * l_seg / 12)}"'))
+            name, seg.stretch, f'stiffness="{_g(rope.stiffness(p, l_seg))}" '
+            f'damping="{_g(rope.damping(p, l_seg))}" springlength="0" '
+            f'armature="{_g(rope.stretch_mass(p, l_seg))}"'))
         groups[seg.span, "mass"].append(_fixed(f"{name}_mass", seg.mean,
-                                               f'armature="{_g(rho * l_seg)}"'))
+                                               f'armature="{_g(rope.mean_mass(p, l_seg))}"'))
     for group in (("vertical", "stretch"), ("vertical", "mass"), ("catenary", "stretch"),
                   ("catenary", "mass")):
         L.extend(groups[group])
@@ -337,14 +304,14 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
         for side in SIDES:
             L.append(f'    <motor name="{side}_resistance_fault" joint="{side}_rotor_hinge" '
                      'gear="1"/>')
-    l_seg_v = p.vertical_rope_length_m / n
+    weight_v = rope.weight(p, rope.segment_length(p, "vertical"))
     for side in SIDES:
         L.append(f'    <general name="{side}_static_weight" tendon="{side}_static_weight" '
                  'gainprm="0" biastype="affine" biasprm="1 0 0"/>')
     for side in SIDES:
         L.append(f'    <general name="{side}_vertical_rope_weight" '
                  f'tendon="{side}_vertical_rope_weight" gainprm="0" biastype="affine" '
-                 f'biasprm="{_g(rho * p.gravity_m_s2 * l_seg_v)} 0 0"/>')
+                 f'biasprm="{_g(weight_v)} 0 0"/>')
     moment = -p.skip_mass_kg * p.gravity_m_s2 * p.load_offset_m
     L.append(f'    <general name="skip_load_offset" joint="skip_roll" gainprm="0" '
              f'biastype="affine" biasprm="{_g(moment)} 0 0"/>')

@@ -16,7 +16,7 @@ import scipy.linalg
 
 from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
-from twin.plant import dispatch
+from twin.plant import dispatch, rope
 from twin.plant.base import Equilibrium
 from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
@@ -349,11 +349,11 @@ class MujocoPlant:
         """Per-sample model values for vertical rope lengths ``l_v`` (n, 2): rows of
         [stiffness (2N), damping (2N), stretch armature (2N), mass armature (2N), weight (2)]."""
         p, n = self.p, self._n
-        l_seg = np.repeat(l_v / n, n, axis=1)
-        k = p.rope_ea_n / l_seg
-        rho = p.rope_linear_density_kg_m
-        return np.hstack([k, p.rope_damping_time_s * k, rho * l_seg / 12, rho * l_seg,
-                          rho * p.gravity_m_s2 * l_v / n])
+        l_each = rope.segment_length(p, "vertical", l_v)           # (n, 2)
+        l_seg = np.repeat(l_each, n, axis=1)
+        return np.hstack([rope.stiffness(p, l_seg), rope.damping(p, l_seg),
+                          rope.stretch_mass(p, l_seg), rope.mean_mass(p, l_seg),
+                          rope.weight(p, l_each)])
 
     def set_vertical_row(self, row: np.ndarray) -> None:
         """Apply one row of :meth:`vertical_length_table` (quasi-static length change; the

@@ -97,7 +97,6 @@ import ctypes
 import math
 import threading
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.integrate
@@ -105,11 +104,13 @@ import scipy.linalg
 
 from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
+from twin.plant import rope
 from twin.plant.base import Equilibrium
 from twin.plant.faults import FaultSchedule
-from twin.plant.mjcf import SIDES, catenary_segments, drum_servo_gains
+from twin.plant.mjcf import drum_servo_gains
 from twin.plant.params import PlantParams
 from twin.plant.profile import DrumSchedule
+from twin.plant.rope import SIDES, Linear, catenary_segments
 
 METHODS = ("expm", "Radau", "BDF", "LSODA")
 RTOL = 1e-8
@@ -118,7 +119,6 @@ FRICTION_SMOOTHING = 1e-6     # v_eps / (cruise speed) for the guides' tanh Coul
 ROTOR_FRICTION_RATE = 2e6     # 1/s: F / (v_eps J_hs) of the rotors' tanh law (see above)
 FRICTION_ATOL_DIVISOR = 10.0  # rotor-speed atol <= v_eps / this
 
-Linear = dict[str, float]     # a linear form: coordinate name -> coefficient
 _BLAS_THREADS = (("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
                  ("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
                  ("openblas_get_num_threads", "openblas_set_num_threads"))
@@ -201,22 +201,6 @@ class QuadraticForm:
         return self.h.copy()
 
 
-@dataclass(frozen=True)
-class RopeSegment:
-    side: int            # 0 left, 1 right
-    span: str            # "catenary" | "vertical"
-    index: int
-    a: Linear            # axial material displacement of the end nearer the drum
-    b: Linear            # ... of the other end (both positive toward the drum)
-
-    @property
-    def stretch(self) -> Linear:
-        out = dict(self.a)
-        for name, coef in self.b.items():
-            out[name] = out.get(name, 0.0) - coef
-        return out
-
-
 def coordinate_names(p: PlantParams, drum_held: bool = False,
                      rotors_held: bool = False) -> list[str]:
     """Generalized coordinates, in the MJCF's qpos order (held ones removed)."""
@@ -229,26 +213,6 @@ def coordinate_names(p: PlantParams, drum_held: bool = False,
         if not rotors_held:
             names.append(f"{side}_rotor_hinge")
     return names + ["skip_slide", "skip_roll"]
-
-
-def rope_segments(p: PlantParams) -> list[RopeSegment]:
-    """Every segment's end kinematics (SPEC Sec. 2): catenary from the drum groove
-    (r_wd theta_wd) to the sheave (r_s theta_s - d_s sin theta_qx), vertical from the sheave
-    (r_s theta_s + d_s) to the rope end (d_cn); interior nodes are their own coordinates."""
-    s, nc, n = p.sin_qx, catenary_segments(p), p.rope_segments
-    out = []
-    for i, (side, r_wd) in enumerate(zip(SIDES, p.drum_radii_m, strict=True)):
-        sheave, carriage = f"{side}_sheave_hinge", f"{side}_carriage_slide"
-        cat = ([{"drum_hinge": r_wd}] +
-               [{f"{side}_catenary_node{j}_slide": 1.0} for j in range(1, nc)] +
-               [{sheave: p.sheave_radius_m, carriage: -s}])
-        ver = ([{sheave: p.sheave_radius_m, carriage: 1.0}] +
-               [{f"{side}_vertical_node{j}_slide": 1.0} for j in range(1, n)] +
-               [{f"{side}_rope_end_slide": 1.0}])
-        for span, nodes in (("catenary", cat), ("vertical", ver)):
-            out += [RopeSegment(i, span, k, nodes[k], nodes[k + 1])
-                    for k in range(len(nodes) - 1)]
-    return out
 
 
 class OdeModel:
@@ -264,10 +228,10 @@ class OdeModel:
         self.names = coordinate_names(p, drum_held, rotors_held)
         self.index = {name: j for j, name in enumerate(self.names)}
         self.n = len(self.names)
-        self.segments = rope_segments(p)
-        g, rho, s = p.gravity_m_s2, p.rope_linear_density_kg_m, p.sin_qx
+        self.segments = rope.segments(p)
+        g, s = p.gravity_m_s2, p.sin_qx
         qf = lambda: QuadraticForm(self.index)  # noqa: E731
-        l_cat = p.catenary_length_m / catenary_segments(p)
+        l_cat = rope.segment_length(p, "catenary")
 
         # kinetic energy: lumped inertias and the catenary (fixed length)
         t0 = qf()
@@ -285,11 +249,11 @@ class OdeModel:
         self.s_vertical = [qf(), qf()]
         for seg in self.segments:
             if seg.span == "catenary":
-                t0.add_segment(rho * l_cat, seg.a, seg.b)
-                u0.add_square(p.rope_ea_n / l_cat, seg.stretch)
-                d0.add_square(p.rope_damping_time_s * p.rope_ea_n / l_cat, seg.stretch)
-            else:
-                self.m_vertical[seg.side].add_segment(rho, seg.a, seg.b)
+                t0.add_segment(rope.mean_mass(p, l_cat), seg.a, seg.b)
+                u0.add_square(rope.stiffness(p, l_cat), seg.stretch)
+                d0.add_square(rope.damping(p, l_cat), seg.stretch)
+            else:                   # per unit segment mass and stiffness: scaled at run time
+                self.m_vertical[seg.side].add_segment(1.0, seg.a, seg.b)
                 self.s_vertical[seg.side].add_square(1.0, seg.stretch)
         for i, side in enumerate(SIDES):
             link = self.tension_link(i)
@@ -307,16 +271,17 @@ class OdeModel:
         ug0 = np.zeros(self.n)
         self.ug_vertical = [np.zeros(self.n), np.zeros(self.n)]
         vec = t0.vector
+        w_cat = rope.weight(p, l_cat)
         for seg in self.segments:
             mean = 0.5 * (vec(seg.a) + vec(seg.b))
             if seg.span == "catenary":       # toward the drum is down the incline
-                ug0 += rho * g * l_cat * (-s) * mean
-            else:                            # toward the sheave is up
-                self.ug_vertical[seg.side] += rho * g * mean
+                ug0 += w_cat * (-s) * mean
+            else:                            # toward the sheave is up; per unit weight
+                self.ug_vertical[seg.side] += mean
         for side in SIDES:
             carriage = vec({f"{side}_carriage_slide": 1.0})
             # transverse lift of the catenary by the carriage: mean cos^2 d_s / 2
-            ug0 += rho * g * p.catenary_length_m * (1 - s * s) / 2 * carriage
+            ug0 += rope.weight(p, p.catenary_length_m) * (1 - s * s) / 2 * carriage
             ug0 += p.carriage_mass_kg * g * carriage
             ug0 += p.attachment_mass_kg * g * vec({f"{side}_rope_end_slide": 1.0})
         ug0 += p.skip_mass_kg * g * vec({"skip_slide": 1.0})
@@ -362,13 +327,13 @@ class OdeModel:
                  servo: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, K) for vertical rope lengths ``l_v``; with ``servo`` the drum's PD servo is
         included in C and K (the closed drum loop)."""
-        p, n = self.p, self.p.rope_segments
+        p = self.p
         m, c, k = self.m0.copy(), self.c0.copy(), self.k0.copy()
         for i, (length, f, brake) in enumerate(zip(l_v, f_af3, brakes, strict=True)):
-            m += (length / n) * self.mv[i]
-            k_seg = p.rope_ea_n * n / length
-            k += k_seg * self.sv[i]
-            c += p.rope_damping_time_s * k_seg * self.sv[i]
+            l_seg = rope.segment_length(p, "vertical", length)
+            m += rope.mean_mass(p, l_seg) * self.mv[i]
+            k += rope.stiffness(p, l_seg) * self.sv[i]
+            c += rope.damping(p, l_seg) * self.sv[i]
             rot, cross, car = self.ema[i]
             pattern = f * f * rot - f * cross + car
             k += p.ema_stiffness_n_m * pattern
@@ -382,10 +347,11 @@ class OdeModel:
 
     def gravity(self, l_v: Iterable[float]) -> np.ndarray:
         """Constant generalized gravity forces for vertical rope lengths ``l_v``."""
-        n = self.p.rope_segments
+        p = self.p
         f = self.f_gravity0.copy()
         for i, length in enumerate(l_v):
-            f += (length / n) * self.f_gravity_vertical[i]
+            w = rope.weight(p, rope.segment_length(p, "vertical", length))
+            f += w * self.f_gravity_vertical[i]
         return f
 
     def state_matrix(self, l_v: Iterable[float], brakes: Iterable[bool] = (True, True),
@@ -641,7 +607,7 @@ class OdePlant:
         p, mo, n = self.p, self.model, self.n
         m, c, k = mo.matrices(self.l_v, self.f_af3, self.brakes, servo=True)
         f0 = mo.gravity(self.l_v)
-        k_cat = p.rope_ea_n * catenary_segments(p) / p.catenary_length_m
+        k_cat = rope.stiffness(p, rope.segment_length(p, "catenary"))
         for i in range(2):
             f0 -= k_cat * self.delta[i] * mo.first_catenary[i]      # 1/2 k (e + delta)^2
             f0 += p.ema_stiffness_n_m * self.ema_offset[i] * mo.ema_link_vector(i, self.f_af3[i])
