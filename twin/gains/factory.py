@@ -10,7 +10,7 @@ from controllers import registry
 from twin.errors import BadInput
 from twin.gains.scaling import plant_scale, scaled
 from twin.gains.store import gains_from_file, stored_gains, stored_scale
-from twin.plant.params import PlantParams, design_model
+from twin.plant.params import PlantParams, design_model, require_params
 
 
 def default_gains(name: str, p: PlantParams) -> Any | None:
@@ -62,6 +62,7 @@ def make_controller(name: str, params: PlantParams, gains: Any = None, *,
     >>> c.name, c.g.observer.indicator_deadband > 0
     ('afodst', True)
     """
+    require_params(params)
     if not isinstance(name, str) or not name:
         raise BadInput(field, f"must be a controller name or package.module:ClassName "
                               f"(got {name!r})")

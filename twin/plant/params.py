@@ -226,6 +226,15 @@ def preset(name: str, **overrides: Any) -> PlantParams:
     return resolve_overrides(base, overrides, prefix="") if overrides else base
 
 
+def require_params(p: Any, field: str = "params") -> PlantParams:
+    """``p`` if it is a valid parameter set, else BadInput naming ``field``."""
+    if not isinstance(p, PlantParams):
+        raise BadInput(field, f"must be a PlantParams, e.g. twin.preset('lab') (got "
+                              f"{type(p).__name__})")
+    validate(p, prefix=f"{field}.")
+    return p
+
+
 def design_model(p: PlantParams) -> DesignModel:
     """The nominal numbers a controller is designed with (``controllers.DesignModel``), from
     the parameter set: the designer's model, not the plant's truth under faults.

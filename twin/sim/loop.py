@@ -94,7 +94,8 @@ class SampledLoop:
         rec.fault_injected[:] = self.faults.injected()
         rec.vertical_length_m[:] = self.drum.vertical_length
         rec.meta = {"preset": p.preset_name,
-                    "controller": getattr(controller, "name", None) if controller else None,
+                    "controller": getattr(controller, "name", type(controller).__name__)
+                    if controller is not None else None,
                     "seed": seed, "duration_s": duration_s, "control_period_s": self.period,
                     "timestep_s": plant.dt, **(meta or {})}
         plant.prepare(self.drum, self.faults, self.brakes)

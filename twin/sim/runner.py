@@ -12,7 +12,7 @@ from twin.plant.base import Plant
 from twin.plant.faults import Fault
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.ode_plant import OdePlant
-from twin.plant.params import PlantParams, validate
+from twin.plant.params import PlantParams, require_params
 from twin.sim.loop import SampledLoop, run_loop
 from twin.sim.rollout import Rollout
 
@@ -32,10 +32,7 @@ def make_plant(p: PlantParams, plant: str = "mujoco", **options: Any) -> Plant:
 def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fault],
               duration_s: float, seed: int, plant: str) -> list[Fault]:
     """Refuse what cannot run, naming the field, before anything is built."""
-    if not isinstance(p, PlantParams):
-        raise BadInput("params", f"must be a PlantParams, e.g. twin.preset('lab') (got "
-                                 f"{type(p).__name__})")
-    validate(p, prefix="params.")
+    require_params(p)
     if plant not in PLANTS:
         raise BadInput("plant", f"must be one of {', '.join(PLANTS)} (got {plant!r})")
     if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or \

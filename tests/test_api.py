@@ -1,0 +1,195 @@
+"""The public Python API: simulate, the step-wise Simulation, validation like the CLI, user
+controllers by object and by import path, the docstring examples."""
+
+import doctest
+import importlib
+import textwrap
+
+import numpy as np
+import pytest
+
+import twin
+from controllers import registry
+from twin import BadInput, Fault, SimulationDiverged
+
+
+def _same(a: twin.Rollout, b: twin.Rollout) -> None:
+    n = a.samples_done
+    assert n == b.samples_done
+    for name in ("tension_n", "current_cmd_a", "current_a", "carriage_m", "motor_speed_rad_s",
+                 "ema_force_n", "skip_roll_rad", "skip_position_m", "drum_angle_rad",
+                 "motor_torque_n_m"):
+        np.testing.assert_array_equal(getattr(a, name)[:n], getattr(b, name)[:n], err_msg=name)
+    np.testing.assert_array_equal(a.frame_qpos, b.frame_qpos)
+
+
+@pytest.mark.parametrize("module", ["twin.api", "twin.plant.params", "twin.plant.faults",
+                                    "twin.io.scenario", "twin.gains.factory",
+                                    "twin.io.recording"])
+def test_docstring_examples_run(module):
+    result = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "ode"])
+def test_stepping_with_a_controller_gives_the_numbers_of_simulate(lab, plant):
+    p = lab.replace(tension_noise_n=0.01)          # noise: the same seeded draws, in order
+    duration = 0.2 if plant == "mujoco" else 0.06
+    faults = [Fault("right", "efficiency", 0.6, 0.02, 0.05)]
+    ref = twin.simulate(p, "afodst", faults=faults, duration_s=duration, seed=3, plant=plant)
+    sim = twin.Simulation(p, "afodst", faults=faults, duration_s=duration, seed=3, plant=plant)
+    y = sim.reset()
+    np.testing.assert_array_equal(y.tension_n, ref.tension_n[0])
+    while not sim.done:
+        y, info = sim.step()
+    _same(sim.rollout(), ref)
+    assert info["sample"] == ref.samples_done and "allocation_mu" in info["telemetry"]
+    with pytest.raises(RuntimeError, match="reset"):
+        sim.step()
+
+
+def test_external_currents_replay_the_controllers_run(lab):
+    """Currents given to step() act exactly as the controller's own did."""
+    ref = twin.simulate(lab, "pid", faults=twin.condition_faults(2, 0.3), duration_s=0.3)
+    sim = twin.Simulation(lab, faults=twin.condition_faults(2, 0.3), duration_s=0.3)
+    y = sim.reset()
+    for k in range(ref.samples_done):
+        np.testing.assert_array_equal(y.tension_n, ref.tension_n[k])
+        y, info = sim.step(ref.current_cmd_a[k])
+    _same(sim.rollout(), ref)
+    assert info["time_s"] == pytest.approx(0.3)
+
+
+def test_reset_reseeds_and_restarts(lab):
+    p = lab.replace(tension_noise_n=0.05)
+    sim = twin.Simulation(p, "pid", duration_s=0.05)
+    a = sim.reset(seed=1).tension_n.copy()
+    for _ in range(10):
+        sim.step()
+    b = sim.reset(seed=1).tension_n.copy()
+    c = sim.reset(seed=2).tension_n.copy()
+    assert sim.sample == 0 and np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_a_partial_rollout_and_external_currents_required(lab):
+    sim = twin.Simulation(lab, "pid", duration_s=0.1)
+    sim.reset()
+    for _ in range(20):
+        sim.step()
+    r = sim.rollout()
+    assert r.samples_done == 20 and sim.time_s == pytest.approx(0.02)
+    open_loop = twin.Simulation(lab, duration_s=0.1)
+    open_loop.reset()
+    with pytest.raises(BadInput) as e:
+        open_loop.step()
+    assert e.value.field == "currents"
+    with pytest.raises(BadInput):
+        open_loop.step([1.0, float("nan")])
+
+
+def test_a_diverging_step_raises_with_the_record(lab, monkeypatch):
+    from twin.plant.mjcf import FREE
+    from twin.sim import runner
+    # a step past the stability limit (omega dt ~ 2.3), bypassing the time-step guard
+    monkeypatch.setattr(runner.MujocoPlant, "from_params",
+                        classmethod(lambda cls, p, opts=FREE: cls(p, 1e-3, opts)))
+    undamped = lab.replace(rope_damping_time_s=0.0, link_damping_n_s_m=0.0,
+                           ema_damping_n_s_m=0.0)
+    sim = twin.Simulation(undamped, "pid", duration_s=5.0)
+    sim.reset()
+    with pytest.raises(SimulationDiverged) as e:
+        while not sim.done:
+            sim.step()
+    assert 0 < e.value.rollout.samples_done < 5000
+
+
+@pytest.mark.parametrize("call, field", [
+    (lambda p: Fault("right", "stuk", 0.0, 1.0, 2.0), "fault.kind"),
+    (lambda p: Fault("middle", "stuck", 0.0, 1.0, 2.0), "fault.actuator"),
+    (lambda p: Fault("right", "efficiency", 1.6, 1.0, 2.0), "fault.magnitude"),
+    (lambda p: Fault("right", "efficiency", 0.5, 2.0, 1.0), "fault.stop"),
+    (lambda p: twin.simulate(p, "pid", faults=[Fault("right", "stuck", 0.0, 1.0, 20.0)],
+                             duration_s=2.0), "faults[0].stop"),
+    (lambda p: twin.simulate(p, "pidd"), "controller"),
+    (lambda p: twin.simulate(p, "pid", duration_s=-1.0), "duration_s"),
+    (lambda p: twin.simulate(p, "pid", duration_s=1e-5), "duration_s"),
+    (lambda p: twin.simulate(p, "pid", seed=-2), "seed"),
+    (lambda p: twin.simulate(p, "pid", plant="spice"), "plant"),
+    (lambda p: twin.simulate({"preset": "lab"}, "pid"), "params"),
+    (lambda p: twin.simulate(p, object()), "controller"),
+    (lambda p: twin.preset("moon"), "preset"),
+    (lambda p: twin.preset("lab", skip_mass_kg=-1.0), "skip_mass_kg"),
+    (lambda p: twin.make_controller("pid", p, gains={"kp": 1.0}), "gains"),
+    (lambda p: twin.make_controller("none", p, gains={"kp": 1.0}), "gains"),
+    (lambda p: twin.Simulation(p, "pid").step(), None),
+])
+def test_the_api_refuses_what_the_cli_refuses(lab, call, field):
+    if field is None:
+        with pytest.raises(RuntimeError, match="reset"):
+            call(lab)
+        return
+    with pytest.raises(BadInput) as e:
+        call(lab)
+    assert e.value.field == field
+
+
+USER_MODULE = textwrap.dedent('''
+    import numpy as np
+
+    class Hold:
+        """Holds each carriage with the screw load feedforward only."""
+        def __init__(self, model, gains=None):
+            self.m, self.scale = model, (gains or {}).get("scale", 1.0)
+        def reset(self):
+            pass
+        def step(self, t, y):
+            m = self.m
+            return self.scale * m.transmission_m_rad * y.ema_force_n / m.torque_constant_n_m_a
+
+    class NotAController:
+        def __init__(self, model):
+            pass
+''')
+
+
+@pytest.fixture
+def user_module(tmp_path, monkeypatch):
+    (tmp_path / "my_controllers.py").write_text(USER_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield "my_controllers"
+
+
+def test_a_user_controller_by_import_path_runs_everywhere(lab, user_module, capsys):
+    r = twin.simulate(lab, f"{user_module}:Hold", faults=twin.condition_faults(4, 0.5),
+                      duration_s=0.5)
+    assert r.samples_done == 500 and r.meta["controller"] == "Hold"
+    c = twin.make_controller(f"{user_module}:Hold", lab, gains={"scale": 0.5})
+    assert c.scale == 0.5
+    from twin.io.cli import main
+    assert main(["run", "--controller", f"{user_module}:Hold", "--duration", "0.2"]) == 0
+    for bad in (f"{user_module}:NotAController", f"{user_module}:Missing", "no_such_mod:X"):
+        assert main(["run", "--controller", bad, "--duration", "0.2"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("hoist-twin run: --controller:") and len(err.splitlines()) == 1
+
+
+def test_the_registry_is_the_one_list_of_controllers():
+    from twin.io.cli import build_parser
+    from twin.studies import campaign, table2
+    assert registry.names() == ("none", "pid", "afsmc", "afodst")
+    assert table2.CONTROLLERS == campaign.DEFAULT_CONTROLLERS == registry.tuned_names()
+    help_text = build_parser().format_help()
+    assert "hoist-twin" in help_text
+
+
+def test_scenario_round_trip_and_run(lab):
+    sc = twin.Scenario.from_dict({"preset": "lab", "controller": "pid", "duration": 0.3,
+                                  "plant_overrides": {"load_offset_m": 0.001},
+                                  "faults": [{"actuator": "left", "kind": "resistance",
+                                              "magnitude": 0.05, "start": 0.1, "stop": 0.2}]})
+    assert twin.Scenario.from_toml(sc.to_toml()) == sc
+    r = sc.simulate()
+    assert r.samples_done == 300 and r.params.load_offset_m == 0.001
+    with pytest.raises(BadInput, match=r"faults\[0\]\.kind"):
+        twin.Scenario.from_dict({"faults": [{"actuator": "left", "kind": "x", "start": 0.0,
+                                             "stop": 1.0, "magnitude": 0.1}]})

@@ -1,0 +1,84 @@
+"""Many rollouts in threads of one process: MuJoCo's one control-callback slot is routed by
+MjData (twin.plant.dispatch), so runs neither fail nor disturb each other or foreign MuJoCo
+code, and every result equals the same run made alone."""
+
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import mujoco
+import numpy as np
+
+import twin
+from twin.plant import dispatch
+from twin.plant.modes import natural_frequencies_hz
+
+CONTROLLERS = ("none", "pid", "afsmc", "afodst")
+THREADS, RUNS = 4, 50
+
+
+def _case(i: int) -> tuple[str, str, float, int, list]:
+    plant = "ode" if i % 5 == 4 else "mujoco"
+    duration = 0.03 if plant == "ode" else 0.15
+    faults = [twin.Fault("right", "efficiency", 0.5, 0.01, 0.02)] if i % 3 == 0 else []
+    return CONTROLLERS[i % 4], plant, duration, i % 7, faults
+
+
+def _run(i: int) -> np.ndarray:
+    name, plant, duration, seed, faults = _case(i)
+    p = twin.preset("lab", tension_noise_n=0.01)
+    r = twin.simulate(p, name, faults=faults, duration_s=duration, seed=seed, plant=plant)
+    return np.concatenate([r.tension_n.ravel(), r.current_cmd_a.ravel(), r.frame_qpos.ravel()])
+
+
+def test_four_threads_of_fifty_runs_equal_the_sequential_runs():
+    cases = range(THREADS * RUNS // 4)   # each case is run by every thread (200 runs in all)
+    alone = {i: _run(i) for i in cases}
+    foreign_errors: list[BaseException] = []
+    stop = threading.Event()
+
+    def foreign() -> None:
+        """A user's own MuJoCo code meanwhile: compile, step, linearize."""
+        xml = ("<mujoco><worldbody><body><joint name='j' type='slide'/><geom size='.1'/>"
+               "</body></worldbody><actuator><motor joint='j'/></actuator></mujoco>")
+        first = None
+        try:
+            while not stop.is_set():
+                m = mujoco.MjModel.from_xml_string(xml)
+                d = mujoco.MjData(m)
+                d.ctrl[:] = 1.0
+                mujoco.mj_step(m, d, nstep=200)
+                first = d.qvel[0] if first is None else first
+                assert d.qvel[0] == first and d.ctrl[0] == 1.0          # nothing touched it
+                natural_frequencies_hz(twin.preset("lab"))
+        except BaseException as e:   # reported below, in the main thread
+            foreign_errors.append(e)
+
+    bystander = threading.Thread(target=foreign)
+    bystander.start()
+    try:
+        with ThreadPoolExecutor(max_workers=THREADS) as ex:
+            jobs = [(t, i) for t in range(THREADS) for i in cases]
+            results = list(ex.map(lambda job: (job[1], _run(job[1])), jobs))
+    finally:
+        stop.set()
+        bystander.join()
+    assert not foreign_errors, foreign_errors
+    assert len(results) == THREADS * len(cases) == 4 * 50
+    for i, got in results:
+        np.testing.assert_array_equal(got, alone[i])
+    assert not dispatch.installed()          # the slot is given back when the runs end
+
+
+def test_the_slot_is_given_back_to_a_callback_of_the_users():
+    seen = []
+
+    def mine(m, d):
+        seen.append(d.time)
+
+    mujoco.set_mjcb_control(mine)
+    try:
+        twin.simulate(twin.preset("lab"), "pid", duration_s=0.05)
+        assert mujoco.get_mjcb_control() is mine
+    finally:
+        mujoco.set_mjcb_control(None)
+    assert seen == []                 # the twin's own data never reached it
