@@ -283,9 +283,8 @@ def test_tuned_controllers_agree_with_ode_with_friction(lab, controller):
 def _afodst_condition_2_rms(job: tuple[str, int]) -> float:
     plant, seed = job
     p = PRESETS["lab"]
-    run = ode.simulate_ode if plant == "ode" else simulate
-    return run(p, make_controller("afodst", p), condition_faults(2, 12.0), 12.0, seed)\
-        .metrics()["rms_n"]
+    r = simulate(p, "afodst", faults=condition_faults(2, 12.0), seed=seed, plant=plant)
+    return r.metrics()["rms_n"]
 
 
 @pytest.mark.slow
