@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from importlib import resources
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -216,11 +217,31 @@ def parse(data: dict[str, Any]) -> Scenario:
     return Scenario(**kw)
 
 
+def builtin_scenarios() -> dict[str, Path]:
+    """The scenarios shipped with the package (``scenarios/``), by name (file stem)."""
+    folder = resources.files("twin").joinpath("scenarios")
+    return {Path(str(f)).stem: Path(str(f)) for f in folder.iterdir()
+            if str(f).endswith(".toml")}
+
+
+def resolve_path(path: str | Path) -> Path:
+    """A scenario file, or the name of a built-in one (``deep_shaft_cycle``)."""
+    p = Path(path)
+    if not p.exists() and p.suffix == "" and p.name == str(path):
+        builtin = builtin_scenarios()
+        if str(path) in builtin:
+            return builtin[str(path)]
+        raise BadInput("--scenario", f"no file {str(path)!r} and no built-in scenario of that "
+                                     f"name (built-in: {', '.join(sorted(builtin))})")
+    return p
+
+
 def load(path: str | Path | None) -> Scenario:
-    """Read and parse a scenario file (validated later, once CLI flags are merged)."""
+    """Read and parse a scenario file, or a built-in scenario by name (validated later, once
+    CLI flags are merged)."""
     if path is None:
         return Scenario()
-    path = Path(path)
+    path = resolve_path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as e:

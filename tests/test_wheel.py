@@ -1,0 +1,72 @@
+"""An installed wheel, run from outside the source tree, is the same twin: the package data
+(tuned gains, models, scenarios) ship, and AFODST on condition 4 gives bitwise the metrics of
+the source tree."""
+
+import json
+import os
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import pytest
+
+import twin
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """A fresh virtual environment with the wheel installed (dependencies borrowed from this
+    environment through PYTHONPATH, so nothing is downloaded)."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir",
+                    str(tmp / "dist"), str(ROOT)], check=True, capture_output=True)
+    (wheel,) = (tmp / "dist").glob("hoist_twin-*.whl")
+    venv = tmp / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    clean = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install",
+                    "--no-deps", "--quiet", str(wheel)], check=True, capture_output=True,
+                   env=clean)
+    paths = sysconfig.get_paths()
+    env = {**clean, "PYTHONPATH": paths["purelib"] + os.pathsep + paths["platlib"]}
+    work = tmp / "elsewhere"
+    work.mkdir()
+    return venv, env, work
+
+
+def test_the_wheel_runs_outside_the_source_tree_bitwise_as_the_source(installed):
+    venv, env, work = installed
+    where = subprocess.run([str(venv / "bin" / "python"), "-c",
+                            "import twin; print(twin.__file__)"], cwd=work, env=env,
+                           capture_output=True, text=True, check=True).stdout
+    assert str(venv) in where                      # the installed copy, not the source tree
+    out = subprocess.run([str(venv / "bin" / "hoist-twin"), "run", "--condition", "4",
+                          "--json", "-"], cwd=work, env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads(out.stdout)["metrics"]
+    here = twin.simulate(twin.preset("lab"), "afodst",
+                         faults=twin.condition_faults(4)).metrics()
+    assert metrics == here                         # floats round-trip exactly through JSON
+
+
+def test_package_data_ships(installed):
+    venv, env, work = installed
+    code = ("import json; from twin.gains import store; from twin.io.scenario import "
+            "builtin_scenarios; from importlib import resources; "
+            "print(json.dumps([sorted(store._stored()['controllers']), "
+            "sorted(builtin_scenarios()), sorted(p.name for p in "
+            "resources.files('twin').joinpath('models').iterdir())]))")
+    out = subprocess.run([str(venv / "bin" / "python"), "-c", code], cwd=work, env=env,
+                         capture_output=True, text=True, check=True)
+    gains, scenarios, models = json.loads(out.stdout)
+    assert gains == ["afodst", "afsmc", "pid"]
+    assert scenarios == sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
+    assert set(models) >= {p.name for p in (ROOT / "models").glob("*.xml")}
+    run = subprocess.run([str(venv / "bin" / "hoist-twin"), "run", "--scenario",
+                          "lab_condition4_stuck", "--duration", "4.5", "--json", "-"],
+                         cwd=work, env=env, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
