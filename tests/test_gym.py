@@ -5,9 +5,10 @@ import pytest
 
 gymnasium = pytest.importorskip("gymnasium")
 
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
 import twin  # noqa: E402
 import twin.gym  # noqa: E402,F401  (registers the environment)
-from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 
 # check_env's advice, not failures: the action is the physical current (the issue's
