@@ -57,7 +57,7 @@ def test_package_data_ships(installed):
     venv, env, work = installed
     code = ("import json; from twin.gains import store; from twin.io.scenario import "
             "builtin_scenarios; from importlib import resources; "
-            "print(json.dumps([sorted(store._stored()['controllers']), "
+            "print(json.dumps([store.stored_controllers(), "
             "sorted(builtin_scenarios()), sorted(p.name for p in "
             "resources.files('twin').joinpath('models').iterdir())]))")
     out = subprocess.run([str(venv / "bin" / "python"), "-c", code], cwd=work, env=env,

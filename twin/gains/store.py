@@ -44,6 +44,11 @@ def _stored() -> dict[str, Any]:
         return json.load(f)
 
 
+def stored_controllers() -> list[str]:
+    """The controllers with stored tuned gains."""
+    return sorted(_stored().get("controllers", {}))
+
+
 def stored_entry(name: str) -> dict[str, Any] | None:
     return _stored().get("controllers", {}).get(name)
 

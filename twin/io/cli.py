@@ -210,7 +210,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     _, p = _params(args)
     plant = MujocoPlant.from_params(p)
-    outputs._write_text(args.output, plant.standalone_xml(plant.solve_equilibrium()))
+    outputs.write_text(args.output, plant.standalone_xml(plant.solve_equilibrium()))
     return 0
 
 
@@ -258,7 +258,7 @@ def cmd_table2(args: argparse.Namespace) -> int:
     if args.json:
         outputs.write_json({"rows": rows, "shape": table2.shape_summary(rows)}, args.json)
     if args.markdown:
-        outputs._write_text(args.markdown, md)
+        outputs.write_text(args.markdown, md)
     if args.figures:
         for path in table2.figures(runs, args.figures):
             print(f"wrote {path}", file=sys.stderr)

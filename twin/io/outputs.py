@@ -66,14 +66,14 @@ def write_trace(r: Rollout, path: str) -> None:
     w.writerow(TRACE_COLUMNS)
     for row in table:
         w.writerow(["" if np.isnan(x) else f"{x:.10g}" for x in row])
-    _write_text(path, buf.getvalue())
+    write_text(path, buf.getvalue())
 
 
 def write_json(obj: Any, path: str) -> None:
-    _write_text(path, json.dumps(obj, indent=2) + "\n")
+    write_text(path, json.dumps(obj, indent=2) + "\n")
 
 
-def _write_text(path: str, text: str) -> None:
+def write_text(path: str, text: str) -> None:
     if path == "-":
         sys.stdout.write(text)
     else:

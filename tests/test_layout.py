@@ -1,0 +1,51 @@
+"""The package's layers: imports only go downward (plant < sim < gains < api < studies < io),
+no cycles, and controllers/ knows nothing of the twin."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = {"twin.errors": 0, "twin.plant": 1, "twin.sim": 2, "twin.gains": 3, "twin.api": 4,
+          "twin.studies": 5, "twin.io": 6, "twin.gym": 7, "twin": 8}
+
+
+def _layer(module: str) -> int:
+    best = max((k for k in LAYERS if module == k or module.startswith(k + ".")), key=len)
+    return LAYERS[best]
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    out = set()
+    for node in ast.walk(tree):                     # function-local imports count too
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+            out |= {f"{node.module}.{a.name}" for a in node.names
+                    if (ROOT / node.module.replace(".", "/") / f"{a.name}.py").exists()}
+    return out
+
+
+def _module(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def test_twin_imports_only_go_downward():
+    bad = []
+    for path in sorted((ROOT / "twin").rglob("*.py")):
+        me = _module(path)
+        if me == "twin" or me == "twin.__main__":
+            continue
+        for other in _imports(path):
+            if other.startswith("twin") and not other.startswith(me) and \
+                    _layer(other) > _layer(me):
+                bad.append(f"{me} imports {other}")
+    assert not bad, "\n".join(bad)
+
+
+def test_controllers_do_not_import_the_twin():
+    for path in (ROOT / "controllers").rglob("*.py"):
+        assert not any(m == "twin" or m.startswith("twin.") or m == "mujoco"
+                       for m in _imports(path)), path
