@@ -19,7 +19,7 @@ from twin.errors import BadInput, SimulationDiverged
 from twin.gains.factory import make_controller
 from twin.plant.faults import Fault
 from twin.plant.params import PlantParams
-from twin.sim.loop import SampledLoop
+from twin.sim.loop import ChunkHook, SampledLoop
 from twin.sim.rollout import Rollout
 from twin.sim.runner import check_run, make_plant, run
 
@@ -40,7 +40,8 @@ def _controller(controller: Controller | str | None, params: PlantParams, gains:
 def simulate(params: PlantParams, controller: Controller | str, *,
              faults: Iterable[Fault] = (), duration_s: float = 12.0, seed: int = 0,
              plant: str = "mujoco", gains: Any = None,
-             meta: dict[str, Any] | None = None) -> Rollout:
+             meta: dict[str, Any] | None = None, on_chunk: ChunkHook | None = None,
+             chunk_s: float = 0.25) -> Rollout:
     """Run ``controller`` on the twin for ``duration_s`` seconds from the static equilibrium,
     sampled at 1 kHz, and return the :class:`~twin.sim.rollout.Rollout`.
 
@@ -49,6 +50,9 @@ def simulate(params: PlantParams, controller: Controller | str, *,
     ``plant``: ``"mujoco"`` (the twin) or ``"ode"`` (the analytic reference model).
     Raises ``BadInput`` for invalid input and ``SimulationDiverged`` (carrying the record of
     what ran as ``.rollout``) if the run blows up.
+    ``on_chunk(rollout, k0, k1)``, if given, is called every ``chunk_s`` simulated seconds
+    with the record filled up to sample ``k1`` (e.g. a ``twin.io.live.LiveView``, which
+    streams the run to a rerun viewer as it goes); the results are the same without it.
 
     >>> import twin
     >>> r = twin.simulate(twin.preset("lab"), "pid", duration_s=0.5)
@@ -56,7 +60,8 @@ def simulate(params: PlantParams, controller: Controller | str, *,
     (500, True)
     """
     c = _controller(controller, params, gains)
-    return run(params, c, faults, duration_s, seed, plant, meta)
+    return run(params, c, faults, duration_s, seed, plant, meta, on_chunk=on_chunk,
+               chunk_s=chunk_s)
 
 
 class Simulation:

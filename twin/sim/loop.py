@@ -17,7 +17,7 @@ import math
 import operator
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -119,6 +119,8 @@ class SampledLoop:
         self.presensed: Measurements | None = None   # the step-wise API's measurement
         self.currents: np.ndarray | None = None      # externally given currents (no controller)
         self.wall_s = 0.0
+        self.unpacked = 0            # samples already unpacked into the record by finish()
+        self.telemetry_unpacked = 0
 
     # ---------------------------------------------------------------- per sample
     def sample(self, k: int) -> None:
@@ -185,42 +187,71 @@ class SampledLoop:
     def finish(self, strict: bool = True) -> Rollout:
         """Unpack the raw buffers into the record, for the samples run so far (after a
         failure too: ``strict=False`` leaves telemetry that cannot be unpacked as NaN instead
-        of raising). May be called again as the run goes on."""
+        of raising). May be called again as the run goes on: each call unpacks only the
+        samples that ran since the last one (a live stream calls it every chunk)."""
         rec, n, raw = self.rec, self.k, self.raw
+        a = self.unpacked
         rec.samples_done = n
         rec.wall_s = self.wall_s
         rec.meta.update(self.plant.describe())
-        rec.tension_n[:n] = raw[:n, 0]
-        rec.motor_speed_rad_s[:n] = raw[:n, 2]
-        rec.carriage_m[:n] = raw[:n, 3]
-        rec.ema_force_n[:n] = raw[:n, 5]
-        rec.current_a[:n] = raw[:n, 6]
-        rec.skip_position_m[:n] = self.q[:n, 0]
-        rec.skip_roll_rad[:n] = self.q[:n, 1]
-        rec.drum_angle_rad[:n] = self.q[:n, 2]
-        rec.motor_torque_n_m[:n] = (self.plant.p.torque_constant_n_m_a *
-                                    self.faults.efficiency[:n] * raw[:n, 6])
+        rec.tension_n[a:n] = raw[a:n, 0]
+        rec.motor_speed_rad_s[a:n] = raw[a:n, 2]
+        rec.carriage_m[a:n] = raw[a:n, 3]
+        rec.ema_force_n[a:n] = raw[a:n, 5]
+        rec.current_a[a:n] = raw[a:n, 6]
+        rec.skip_position_m[a:n] = self.q[a:n, 0]
+        rec.skip_roll_rad[a:n] = self.q[a:n, 1]
+        rec.drum_angle_rad[a:n] = self.q[a:n, 2]
+        rec.motor_torque_n_m[a:n] = (self.plant.p.torque_constant_n_m_a *
+                                     self.faults.efficiency[a:n] * raw[a:n, 6])
+        self.unpacked = n
         rows = self.telemetry_rows
+        b, nrows = self.telemetry_unpacked, len(rows)
+        complete = True
         for j, (key, arr) in enumerate(rec.telemetry.items()):
-            if not rows:
+            if nrows == b:
                 break
             try:
-                arr[:len(rows)] = np.array([row[j] for row in rows], dtype=float)
+                values = np.array([row[j] for row in rows[b:nrows]], dtype=float)
+                if values.shape != arr[b:nrows].shape:
+                    raise ValueError(f"shape {values.shape[1:] or 'scalar'}")
+                arr[b:nrows] = values
             except ValueError as e:
                 # a value whose shape changed between steps; when the run failed anyway the
                 # telemetry is dropped (NaN) so the original error is the one raised
+                complete = False
                 if strict:
                     raise ValueError(f"telemetry {key!r}: the controller's values do not "
                                      f"fit a {arr.shape[1:] or 'scalar'} record: {e}") from None
+        if complete:
+            self.telemetry_unpacked = nrows
         return rec
 
 
-def run_loop(loop: SampledLoop) -> Rollout:
+ChunkHook = Callable[[Rollout, int, int], None]
+
+
+def run_loop(loop: SampledLoop, on_chunk: ChunkHook | None = None,
+             chunk_samples: int = 250) -> Rollout:
     """Run ``loop`` to the end of its duration and return its record (for a diverged run, the
-    error carries the record of what ran as ``rollout``)."""
+    error carries the record of what ran as ``rollout``).
+
+    With ``on_chunk``, the loop runs ``chunk_samples`` samples at a time and calls
+    ``on_chunk(record, k0, k1)`` after each chunk, with the record unpacked up to ``k1`` (a
+    live stream sends samples ``k0 .. k1 - 1``; the last call has ``k1`` = the run's
+    samples). The numbers are the same as without it: the plant runs the same steps."""
     try:
-        with collector_paused():
-            loop.run_to(loop.n)
+        if on_chunk is None:
+            with collector_paused():
+                loop.run_to(loop.n)
+        else:
+            if chunk_samples < 1:
+                raise ValueError(f"chunk_samples must be >= 1 (got {chunk_samples})")
+            while loop.k < loop.n:
+                k0 = loop.k
+                with collector_paused():
+                    loop.run_to(min(loop.n, k0 + chunk_samples))
+                on_chunk(loop.finish(), k0, loop.k)
     except BaseException as e:
         rec = loop.finish(strict=False)
         if isinstance(e, SimulationDiverged):

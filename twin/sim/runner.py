@@ -13,7 +13,7 @@ from twin.plant.faults import Fault
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.ode_plant import OdePlant
 from twin.plant.params import PlantParams, require_params
-from twin.sim.loop import SampledLoop, run_loop
+from twin.sim.loop import ChunkHook, SampledLoop, run_loop
 from twin.sim.rollout import Rollout
 
 PLANTS = ("mujoco", "ode")
@@ -62,10 +62,22 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
 def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
         duration_s: float = 12.0, seed: int = 0, plant: str = "mujoco",
         meta: dict[str, Any] | None = None, telemetry_keys: dict[str, int] | None = None,
+        on_chunk: ChunkHook | None = None, chunk_s: float = 0.25,
         **plant_options: Any) -> Rollout:
     """Run ``controller`` on a new plant for ``duration_s`` from the static equilibrium and
-    return the record. The same inputs and seed give identical results, in any thread."""
+    return the record. The same inputs and seed give identical results, in any thread.
+    ``on_chunk(record, k0, k1)`` is called every ``chunk_s`` simulated seconds
+    (:func:`~twin.sim.loop.run_loop`; live streams and progress bars)."""
     faults = check_run(p, controller, faults, duration_s, seed, plant)
+    chunk = 1
+    if on_chunk is not None:
+        if not callable(on_chunk):
+            raise BadInput("on_chunk", f"must be callable (got {type(on_chunk).__name__})")
+        if isinstance(chunk_s, bool) or not isinstance(chunk_s, int | float) or \
+                not math.isfinite(chunk_s) or chunk_s <= 0:
+            raise BadInput("chunk_s", f"must be a positive number of seconds (got "
+                                      f"{chunk_s!r})")
+        chunk = max(1, int(round(chunk_s / p.control_period_s)))
     loop = SampledLoop(make_plant(p, plant, **plant_options), controller, faults, duration_s,
                        seed, meta, telemetry_keys)
-    return run_loop(loop)
+    return run_loop(loop, on_chunk, chunk)
