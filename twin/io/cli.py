@@ -10,11 +10,13 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, NoReturn
 
+from tqdm import tqdm
+
 from controllers import registry
 from twin.errors import BadInput, SimulationDiverged
 from twin.gains import tuning
 from twin.gains.factory import make_controller
-from twin.io import outputs
+from twin.io import outputs, viewer
 from twin.io.scenario import Scenario
 from twin.io.scenario import load as load_scenario
 from twin.plant.faults import ACTUATORS, KINDS
@@ -45,17 +47,32 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _scenario_flags(p: argparse.ArgumentParser, *, run: bool = False) -> None:
-    p.add_argument("--scenario", metavar="FILE.toml", help="scenario file (TOML)")
-    p.add_argument("--preset", choices=("lab", "deep-shaft"), help="parameter preset")
+    p.add_argument("--scenario", metavar="FILE.toml",
+                   help="scenario file (TOML, docs/scenarios.md); flags given here override it")
+    p.add_argument("--preset", choices=("lab", "deep-shaft"),
+                   help="parameter preset (default lab, or the scenario's)")
     if run:
         p.add_argument("--controller", metavar="NAME",
                        help=f"{', '.join(registry.names())}, or package.module:ClassName "
                             "(default afodst)")
         p.add_argument("--condition", type=int, choices=(1, 2, 3, 4),
-                       help="inject the paper's condition-k faults")
-        p.add_argument("--plant", choices=("mujoco", "ode"))
-        p.add_argument("--duration", type=float, metavar="S", help="run length, s")
-        p.add_argument("--seed", type=int, metavar="N")
+                       help="inject the paper's condition-k faults (default: the scenario's "
+                            "faults, or none)")
+        p.add_argument("--plant", choices=("mujoco", "ode"),
+                       help="mujoco: the twin (default); ode: the analytic reference model")
+        p.add_argument("--duration", type=float, metavar="S", help="run length, s (default 12)")
+        p.add_argument("--seed", type=int, metavar="N",
+                       help="seed of the winding disturbance and sensor noise (default 0)")
+
+
+def _json_flag(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--json", metavar="OUT.json",
+                   help=f"{what} as JSON ('-' = stdout, and human text goes to stderr)")
+
+
+def _quiet_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bar and no notes on stderr (results and errors stay)")
 
 
 def version() -> str:
@@ -66,39 +83,74 @@ def version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="hoist-twin", description="Blair hoist rope-tension digital twin")
+    ap = _Parser(prog="hoist-twin", description="Blair hoist rope-tension digital twin "
+                 "(README.md; `hoist-twin COMMAND --help` for each command)")
     ap.add_argument("--version", action="version", version=f"%(prog)s {version()}")
-    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    run = sub.add_parser("run", help="headless closed-loop rollout")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser,
+                            metavar="COMMAND")
+    run = sub.add_parser("run", help="headless closed-loop rollout: metrics, trace, "
+                                     "recording, plot, live view",
+                         description="One closed-loop rollout from the static equilibrium; "
+                                     "prints its metrics.")
     _scenario_flags(run, run=True)
-    run.add_argument("--json", metavar="OUT.json", help="summary JSON ('-' = stdout)")
-    run.add_argument("--trace", metavar="OUT.csv", help="per-sample CSV trace")
-    run.add_argument("--record", metavar="OUT.rrd", help="rerun recording")
+    _json_flag(run, "summary (CONTRACT: preset, controller, metrics, ...)")
+    run.add_argument("--trace", metavar="OUT.csv", help="per-sample CSV trace ('-' = stdout)")
+    run.add_argument("--plot", metavar="OUT.png",
+                     help="figure of the run: tensions, dF/F_avg with the +/-10 %% band, "
+                          "currents, fault windows (.png, .pdf or .svg)")
     run.add_argument("--gains", metavar="FILE.json", help="controller gains (tune --output)")
-    t2 = sub.add_parser("table2", help="the paper's Table 2 on the twin")
-    t2.add_argument("--json", metavar="OUT.json")
-    t2.add_argument("--markdown", metavar="OUT.md")
-    t2.add_argument("--figures", metavar="DIR")
-    t2.add_argument("--record", metavar="DIR", help="one rerun recording per condition")
-    t2.add_argument("--seed", type=int, default=0)
+    viewer.add_flags(run, save_metavar="OUT.rrd",
+                     save_help="rerun recording of the whole run, written when it is done "
+                               "(open with `rerun OUT.rrd`)")
+    _quiet_flag(run)
+    t2 = sub.add_parser("table2", help="the paper's Table 2 on the twin",
+                        description="Conditions 1-4 x pid, afsmc, afodst on the lab preset, "
+                                    "with the paper's values side by side (docs/table2.md).")
+    _json_flag(t2, "rows and shape summary")
+    t2.add_argument("--markdown", metavar="OUT.md", help="the table as markdown")
+    t2.add_argument("--figures", metavar="DIR", help="figures in the spirit of the paper's "
+                                                     "Figs 7-10 (PNG)")
+    t2.add_argument("--seed", type=int, default=0, metavar="N",
+                    help="seed of every run (default %(default)s)")
     t2.add_argument("--duration", type=float, default=12.0, metavar="S",
                     help="run length (default 12 s, the paper's)")
-    va = sub.add_parser("validate", help="MJCF vs ODE validation")
-    va.add_argument("--preset", choices=("lab", "deep-shaft"))
-    va.add_argument("--json")
+    viewer.add_flags(t2, save_metavar="DIR",
+                     save_help="one rerun recording per condition (DIR/conditionK.rrd, the "
+                               "three controllers overlaid), written when the table is done")
+    _quiet_flag(t2)
+    va = sub.add_parser("validate", help="MJCF vs ODE validation",
+                        description="The MuJoCo twin against the analytic ODE plant at one "
+                                    "rope segment, case by case (docs/validation.md); exit 1 "
+                                    "if a case fails.")
+    va.add_argument("--preset", choices=("lab", "deep-shaft"),
+                    help="parameter preset (default lab)")
+    va.add_argument("--cases", metavar="LIST",
+                    help="comma-separated case letters to run (default: all, a-f)")
+    _json_flag(va, "cases (CONTRACT: name, quantity, nrmse, tolerance, passed)")
+    _quiet_flag(va)
     mo = sub.add_parser("modes", help="natural frequencies (drum held, brakes on)")
     _scenario_flags(mo)
-    mo.add_argument("--segments", type=int, metavar="N")
-    mo.add_argument("--json", metavar="OUT.json")
-    pa = sub.add_parser("params", help="resolved parameter set")
+    mo.add_argument("--segments", type=int, metavar="N",
+                    help="rope segments per vertical span (default: the preset's)")
+    _json_flag(mo, "frequencies")
+    _quiet_flag(mo)
+    pa = sub.add_parser("params", help="resolved parameter set (value, unit, source)")
     _scenario_flags(pa)
-    pa.add_argument("--json", metavar="OUT.json")
-    ex = sub.add_parser("export-mjcf", help="standalone MJCF of the compiled plant")
+    _json_flag(pa, "parameters (SI units, names as in [plant_overrides])")
+    _quiet_flag(pa)
+    ex = sub.add_parser("export-mjcf", help="standalone MJCF of the compiled plant, at rest "
+                                            "for MuJoCo's viewer (models/README.md)")
     _scenario_flags(ex)
-    ex.add_argument("--segments", type=int, metavar="N")
-    ex.add_argument("-o", "--output", metavar="OUT.xml", default="-")
+    ex.add_argument("--segments", type=int, metavar="N",
+                    help="rope segments per vertical span (default: the preset's)")
+    ex.add_argument("-o", "--output", metavar="OUT.xml", default="-",
+                    help="file to write (default '-', stdout)")
+    _quiet_flag(ex)
     tu = sub.add_parser("tune", help="fair gain tuning on condition 1 (same budget each), "
-                                     "or robust tuning over fault scenarios")
+                                     "or robust tuning over fault scenarios",
+                        description="Writes gains to --output only (docs/tuning.md); the "
+                                    "stored defaults change only by an explicit maintainer "
+                                    "step.")
     tu.add_argument("--controller", choices=(*registry.tuned_names(), "all"), default="all",
                     help="which controller to tune (default: all, each with the same budget)")
     tu.add_argument("--budget", type=int, default=None, metavar="N",
@@ -117,9 +169,16 @@ def build_parser() -> argparse.ArgumentParser:
                     help="add these scenario files' faults to the objective")
     tu.add_argument("--objective", choices=("rms", "max-ratio"), default="rms",
                     help="the metric whose worst value over all runs is minimized")
+    _json_flag(tu, "tuning results per controller")
+    _quiet_flag(tu)
     add_campaign_parser(sub)
-    be = sub.add_parser("bench", help="closed-loop speed against bare mj_step")
-    be.add_argument("--json", metavar="OUT.json")
+    be = sub.add_parser("bench", help="closed-loop speed against bare mj_step",
+                        description="PID and AFODST closed loops against bare mj_step of the "
+                                    "exported model, best of 3 each (docs/speed.md).")
+    be.add_argument("--duration", type=float, default=12.0, metavar="S",
+                    help="simulated time per run (default %(default)s s)")
+    _json_flag(be, "measurements")
+    _quiet_flag(be)
     return ap
 
 
@@ -147,6 +206,38 @@ def _params(args: argparse.Namespace):
     return sc, p
 
 
+def _stderr(args: argparse.Namespace):
+    """Notes for the user on stderr (silenced by --quiet)."""
+    quiet = getattr(args, "quiet", False)
+    return lambda text: None if quiet else print(text, file=sys.stderr)
+
+
+def _bar(args: argparse.Namespace, **kw: Any) -> tqdm:
+    """A progress bar on stderr (none with --quiet)."""
+    return tqdm(file=sys.stderr, disable=getattr(args, "quiet", False), **kw)
+
+
+def _live_target(args: argparse.Namespace) -> viewer.Target | None:
+    """The rerun live target; with --stdout, no other output may claim stdout."""
+    target = viewer.target_from_args(args)
+    if target is not None and target.kind == "stdout":
+        for flag in ("json", "trace", "markdown"):
+            if getattr(args, flag, None) == "-":
+                raise BadInput(f"--{flag}", "'-' (stdout) is taken by --stdout")
+    return target
+
+
+def _sim_bar(args: argparse.Namespace, duration_s: float, period_s: float, desc: str):
+    """(bar, on_chunk) for a run: simulated seconds done, shown after 2 s of wall time."""
+    bar = _bar(args, total=duration_s, desc=desc, delay=2.0,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated "
+                          "[{elapsed}<{remaining}]")
+
+    def on_chunk(r, k0: int, k1: int) -> None:
+        bar.update((k1 - k0) * period_s)
+    return bar, on_chunk
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from twin.api import simulate
 
@@ -155,25 +246,53 @@ def cmd_run(args: argparse.Namespace) -> int:
     field = "--controller" if args.controller else "controller"
     controller = make_controller(sc.controller, p, args.gains, field=field,
                                  gains_field="--gains")
+    if args.plot:
+        from twin.io.plot import check_plot_path
+        check_plot_path(args.plot)
+    target = _live_target(args)
     condition = sc.condition if sc.condition is not None else (None if sc.faults else 1)
     meta = {"controller": sc.controller, "condition": condition}
+    note = _stderr(args)
+    server = view = None
+    if target is not None:
+        from twin.io.live import LiveView, open_stream
+        server = viewer.Server(target, note).start()
+        view = LiveView(open_stream(target), p)
+    bar, progress = _sim_bar(args, sc.duration, p.control_period_s, "run")
     try:
-        r = simulate(p, controller, faults=sc.fault_list(), duration_s=sc.duration,
-                     seed=sc.seed, plant=sc.plant, meta=meta)
+        with bar:
+            r = simulate(p, controller, faults=sc.fault_list(), duration_s=sc.duration,
+                         seed=sc.seed, plant=sc.plant, meta=meta,
+                         on_chunk=_chain(progress, view))
     except SimulationDiverged as e:
+        if view is not None:
+            view.fail(e.rollout, str(e))
         if args.record and e.rollout is not None:
             from twin.io.recording import write_recording
             write_recording(e.rollout, args.record, p, error=str(e))
+        if args.plot and e.rollout is not None:
+            from twin.io.plot import plot_run
+            plot_run(e.rollout, args.plot, error=str(e))
+        if server is not None:
+            server.stop()
+        raise
+    except BaseException:
+        if server is not None:
+            server.stop()
         raise
     if args.record:
         from twin.io.recording import write_recording
         write_recording(r, args.record, p)
+    if args.plot:
+        from twin.io.plot import plot_run
+        plot_run(r, args.plot)
+        note(f"wrote {args.plot}")
     summary = outputs.run_summary(r)
     if args.trace:
         outputs.write_trace(r, args.trace)
     if args.json:
         outputs.write_json(summary, args.json)
-    human = sys.stderr if args.json == "-" else sys.stdout
+    human = sys.stderr if "-" in (args.json, args.trace) or args.stdout else sys.stdout
     m = summary["metrics"]
     print(f"{sc.preset} / {sc.controller} / condition {condition}: "
           f"{summary['samples']} samples, dt {_dt(r.meta.get('timestep_s'))}", file=human)
@@ -185,7 +304,19 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"({'within' if m['within_regulation'] else 'OUTSIDE'} the 10 % band)", file=human)
     print(f"  wall {summary['wall_s']:.2f} s  ({summary['realtime_factor']:.1f}x real time)",
           file=human)
+    if server is not None:
+        server.wait_and_stop()
     return 0
+
+
+def _chain(*hooks: Any):
+    """One on_chunk hook calling each of ``hooks`` (None entries skipped) in order."""
+    live = [h for h in hooks if h is not None]
+
+    def on_chunk(r, k0: int, k1: int) -> None:
+        for h in live:
+            h(r, k0, k1)
+    return on_chunk
 
 
 def _dt(dt: float | None) -> str:
@@ -211,6 +342,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     _, p = _params(args)
     plant = MujocoPlant.from_params(p)
     outputs._write_text(args.output, plant.standalone_xml(plant.solve_equilibrium()))
+    if args.output != "-":
+        _stderr(args)(f"wrote {args.output}")
     return 0
 
 
@@ -233,35 +366,64 @@ def cmd_modes(args: argparse.Namespace) -> int:
 def _human(args: argparse.Namespace):
     """Where human-readable text goes: stderr when ``--json -`` takes stdout."""
     out = sys.stderr if getattr(args, "json", None) == "-" else sys.stdout
-    return lambda text: print(text, file=out)
+    return lambda text: tqdm.write(text, file=out)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from twin.studies.validate import run_validation
+    from twin.studies.validate import CASES, run_validation
 
-    res = run_validation(args.preset or "lab", print_fn=_human(args))
+    letters = None
+    if args.cases:
+        letters = tuple(s.strip() for s in args.cases.split(","))
+        bad = [c for c in letters if c not in CASES]
+        if bad or not letters:
+            raise BadInput("--cases", f"expected letters of {', '.join(CASES)} "
+                                      f"(got {args.cases!r})")
+    preset = args.preset or "lab"
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    with _bar(args, total=len(letters or CASES), desc=f"validate {preset}",
+              unit="case") as bar:
+        res = run_validation(preset, print_fn=_human(args), cases=letters, progress=progress)
     if args.json:
         outputs.write_json(res, args.json)
     return 0 if all(c["passed"] for c in res["cases"]) else 1
 
 
 def cmd_table2(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    with tqdm(total=len(table2.CONDITIONS) * len(table2.CONTROLLERS), desc="table2",
-              file=sys.stderr) as bar:
-        if not args.duration > 0:
-            raise BadInput("--duration", f"must be positive (got {args.duration})")
-        rows, runs = table2.run_table2(seed=args.seed, duration_s=args.duration,
-                                       progress=lambda: bar.update(1))
+    if not args.duration > 0:
+        raise BadInput("--duration", f"must be positive (got {args.duration})")
+    target = _live_target(args)
+    note = _stderr(args)
+    server = live = None
+    workers = 2
+    if target is not None:
+        live = _table2_live(target, args.seed)
+        server = viewer.Server(target, note).start()
+        if target.kind == "stdout":
+            workers = 0        # one process writes the stream, run after run
+    try:
+        with _bar(args, total=len(table2.CONDITIONS) * len(table2.CONTROLLERS),
+                  desc="table2", unit="run") as bar:
+            rows, runs = table2.run_table2(seed=args.seed, duration_s=args.duration,
+                                           workers=workers, progress=lambda: bar.update(1),
+                                           live=live)
+    except BaseException:
+        if server is not None:
+            server.stop()
+        raise
     md = table2.markdown(rows)
     if args.json:
-        outputs.write_json({"rows": rows, "shape": table2.shape_summary(rows)}, args.json)
+        outputs.write_json(_plain({"rows": rows, "shape": table2.shape_summary(rows)}),
+                           args.json)
     if args.markdown:
         outputs._write_text(args.markdown, md)
     if args.figures:
         for path in table2.figures(runs, args.figures):
-            print(f"wrote {path}", file=sys.stderr)
+            note(f"wrote {path}")
     if args.record:
         from twin.io.recording import write_comparison
         Path(args.record).mkdir(parents=True, exist_ok=True)
@@ -269,10 +431,29 @@ def cmd_table2(args: argparse.Namespace) -> int:
             path = str(Path(args.record) / f"condition{k}.rrd")
             write_comparison({c: runs[k, c] for c in table2.CONTROLLERS}, path,
                              PRESETS["lab"])
-            print(f"wrote {path}", file=sys.stderr)
-    if args.json != "-":
-        print(md)
+            note(f"wrote {path}")
+    if "-" not in (args.json, args.markdown):
+        print(md, file=sys.stderr if args.stdout else sys.stdout)
+    if server is not None:
+        server.wait_and_stop()
     return 0
+
+
+def _table2_live(target: viewer.Target, seed: int):
+    """The live views of table2: one recording per condition, the controllers overlaid."""
+    import uuid
+
+    from twin.io.live import ComparisonLive
+    from twin.io.recording import DEFAULT_EXAGGERATION
+
+    p = PRESETS["lab"]
+    keys = {c: dict(getattr(make_controller(c, p), "telemetry_keys", {}) or {})
+            for c in table2.CONTROLLERS}
+    return ComparisonLive(
+        target, p, tuple(table2.CONTROLLERS), keys,
+        {k: str(uuid.uuid4()) for k in table2.CONDITIONS},
+        {k: f"lab / condition {k}: {', '.join(table2.CONTROLLERS)} (seed {seed})"
+         for k in table2.CONDITIONS}, DEFAULT_EXAGGERATION["lab"])
 
 
 def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenario, ...]:
@@ -295,8 +476,6 @@ def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenari
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     names = registry.tuned_names() if args.controller == "all" else (args.controller,)
     output = Path(args.output)
     if not args.dry_run and (output.is_dir() or not output.parent.is_dir()):
@@ -305,6 +484,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     budget = default if args.budget is None else args.budget
     if budget < 1:
         raise BadInput("--budget", f"must be >= 1 (got {budget})")
+    human, note = _human(args), _stderr(args)
     if args.preset != "lab":
         for flag, given in (("--robust", args.robust), ("--scenarios", args.scenarios),
                             ("--objective", args.objective != "rms")):
@@ -313,18 +493,20 @@ def cmd_tune(args: argparse.Namespace) -> int:
                                      "scale of the lab gains on the no-fault cycle")
         scales = {}
         for name in names:
-            with tqdm(total=budget + 1, desc=f"scale {name}", file=sys.stderr) as bar:
+            with _bar(args, total=budget + 1, desc=f"scale {name}") as bar:
                 res = tuning.tune_preset_scale(name, args.preset, budget,
                                                progress=lambda i, n, b=bar: b.update(i - b.n))
             scales[name] = res
-            print(f"{name}: scale {res['scale']:.4g} (frequency rule "
+            human(f"{name}: scale {res['scale']:.4g} (frequency rule "
                   f"{res['frequency_ratio_scale']:.4g}), rms {res['objective_rms_n']:.4g} N "
                   f"over a {res['duration_s']:.0f} s cycle")
         if not args.dry_run:
             tuning.save_preset_scale(args.preset, scales, f"hoist-twin tune --preset "
                                      f"{args.preset} --controller {args.controller} "
                                      f"--budget {budget}", output)
-            print(f"wrote {output}", file=sys.stderr)
+            note(f"wrote {output}")
+        if args.json:
+            outputs.write_json({"preset": args.preset, "scales": _plain(scales)}, args.json)
         return 0
     scenarios = (tuning.ROBUST_SCENARIOS if args.robust else ()) + (
         tuning_scenarios(args.scenarios, args.preset) if args.scenarios else ())
@@ -332,13 +514,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
     unit = " N" if args.objective == "rms" else ""
     results = {}
     for name in names:
-        with tqdm(total=budget, desc=f"tune {name}", file=sys.stderr) as bar:
+        with _bar(args, total=budget, desc=f"tune {name}") as bar:
             res = tuning.tune(name, budget, method=args.method, spec=spec,
                               progress=lambda i, n, b=bar: b.update(i - b.n))
         results[name] = res
         kept = (f", {res['finite']}/{res['evaluations']} runs stayed in the band"
                 if res["finite"] is not None else "")
-        print(f"{name}: {args.objective} {res['objective_rms_n']:.4f}{unit} (start "
+        human(f"{name}: {args.objective} {res['objective_rms_n']:.4f}{unit} (start "
               f"{res['start_objective_rms_n']:.4f}) with {res['tuned']} "
               f"({res['evaluations']} evaluations{kept})")
     if not args.dry_run:
@@ -348,14 +530,33 @@ def cmd_tune(args: argparse.Namespace) -> int:
                    + (f" --scenarios {' '.join(args.scenarios)}" if args.scenarios else "")
                    + (f" --objective {args.objective}" if args.objective != "rms" else ""))
         tuning.save(results, command, output)
-        print(f"wrote {output}", file=sys.stderr)
+        note(f"wrote {output}")
+    if args.json:
+        outputs.write_json({"preset": args.preset, "objective": args.objective,
+                            "budget": budget, "results": _plain(results)}, args.json)
     return 0
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    from twin.studies.bench import run_benchmarks
+def _plain(v: Any) -> Any:
+    """``v`` as plain JSON values: numpy numbers and arrays as Python ones, non-finite
+    floats as null (outputs.json_value, all the way down)."""
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    if hasattr(v, "tolist"):                 # numpy scalars and arrays
+        return _plain(v.tolist())
+    return outputs.json_value(v)
 
-    res = run_benchmarks(print_fn=_human(args))
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from twin.studies.bench import CONTROLLERS, run_benchmarks
+
+    if not args.duration > 0:
+        raise BadInput("--duration", f"must be positive (got {args.duration})")
+    with _bar(args, total=len(CONTROLLERS), desc="bench", unit="loop") as bar:
+        res = run_benchmarks(print_fn=_human(args), duration_s=args.duration,
+                             progress=lambda: bar.update(1))
     if args.json:
         outputs.write_json(res, args.json)
     return 0
@@ -410,6 +611,7 @@ def add_campaign_parser(subparsers: Any) -> argparse.ArgumentParser:
     ca.add_argument("--figures", metavar="DIR", help="heat-map PNGs of the max ratio")
     ca.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
                     help="reuse the finished cases found in --csv (default: yes)")
+    _quiet_flag(ca)
     return ca
 
 
@@ -459,8 +661,6 @@ def spec_from_args(args: argparse.Namespace) -> CampaignSpec:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     spec = spec_from_args(args)
     if args.json and args.json != "-" and Path(args.json).resolve() == \
             Path(args.csv).resolve():
@@ -477,9 +677,10 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         bar.update(k)
 
     try:
-        with tqdm(total=n, desc="campaign", unit="case", file=sys.stderr) as bar:
+        with _bar(args, total=n, desc="campaign", unit="case") as bar:
             rows = run_campaign(spec, ex, args.csv, resume=args.resume, progress=progress,
-                                note=lambda s: tqdm.write(s, file=sys.stderr), gains=gains)
+                                note=lambda s: None if args.quiet else tqdm.write(
+                                    s, file=sys.stderr), gains=gains)
     except BaseException:
         ex.shutdown(wait=False, cancel_futures=True)     # finished rows are in the CSV
         raise
@@ -495,7 +696,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     print(summary_text(summary), file=human)
     if args.figures:
         for path in figures(rows, spec, args.figures):
-            print(f"wrote {path}", file=sys.stderr)
+            _stderr(args)(f"wrote {path}")
     return 0
 
 

@@ -47,7 +47,7 @@ from twin.plant.mjcf import SIDES, catenary_segments
 from twin.plant.mujoco_plant import MujocoPlant, choose_timestep
 from twin.plant.params import PlantParams
 from twin.sim.metrics import REGULATION_LIMIT
-from twin.sim.rollout import FRAME_EVERY, Rollout
+from twin.sim.rollout import FRAME_EVERY, Rollout, fault_windows
 
 TIMELINE = "sim_time"
 APPLICATION_ID = "hoist-twin"
@@ -55,7 +55,6 @@ COMPARISON_APPLICATION_ID = "hoist-twin-comparison"
 DEFAULT_EXAGGERATION = {"lab": 1000.0, "deep-shaft": 1.0}
 ARC_POINTS = 12              # rope polyline points over each sheave
 CATENARY_POINTS_PER_SEGMENT = 8
-FAULT_GAP_S = 0.05           # injected-fault gaps shorter than this (sine zeros) are one window
 
 Color = tuple[int, int, int]
 PALETTE: tuple[Color, ...] = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
@@ -101,10 +100,12 @@ def _pair(path: str, label: str, unit: str, values: np.ndarray, group: str, pane
                    colors[i], group, panel, stride) for i, s in enumerate(SIDES)]
 
 
-def signal_series(r: Rollout, n: int | None = None) -> list[Series]:
-    """The plant and controller records of the first ``n`` samples (default: those that ran)."""
+def signal_series(r: Rollout, n: int | None = None, start: int = 0) -> list[Series]:
+    """The plant and controller records of samples ``start`` .. ``n - 1`` (default: all that
+    ran); a strided series starts at the first multiple of its stride from ``start``."""
     n = r.samples_done if n is None else n
-    t = r.tension_n[:n]
+    a = start
+    t = r.tension_n[a:n]
     d_f = t[:, 0] - t[:, 1]
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = d_f / t.mean(axis=1)
@@ -115,31 +116,36 @@ def signal_series(r: Rollout, n: int | None = None) -> list[Series]:
            Series("tension/ratio", "dF / F_avg", "1", ratio, RATIO_COLOR, TENSION,
                   f"Tension ratio dF / F_avg (limits +/-{100 * REGULATION_LIMIT:g} %)")]
     ema = "ema/{side}/"
-    out += _pair(ema + "current_cmd", "commanded", "A", r.current_cmd_a[:n], EMA,
+    out += _pair(ema + "current_cmd", "commanded", "A", r.current_cmd_a[a:n], EMA,
                  "EMA q-axis current (A)", cmd_colors)
-    out += _pair(ema + "current", "measured", "A", r.current_a[:n], EMA,
+    out += _pair(ema + "current", "measured", "A", r.current_a[a:n], EMA,
                  "EMA q-axis current (A)")
-    out += _pair(ema + "position", "carriage", "m", r.carriage_m[:n], EMA,
+    out += _pair(ema + "position", "carriage", "m", r.carriage_m[a:n], EMA,
                  "Carriage position d_s (m, up)")
-    out += _pair(ema + "force", "EMA force", "N", r.ema_force_n[:n], EMA, "EMA force (N)")
-    out += _pair(ema + "speed", "motor speed", "rad/s", r.motor_speed_rad_s[:n], EMA,
+    out += _pair(ema + "force", "EMA force", "N", r.ema_force_n[a:n], EMA, "EMA force (N)")
+    out += _pair(ema + "speed", "motor speed", "rad/s", r.motor_speed_rad_s[a:n], EMA,
                  "Motor speed (rad/s)")
-    out += _pair(ema + "torque", "motor torque", "N m", r.motor_torque_n_m[:n], EMA,
+    out += _pair(ema + "torque", "motor torque", "N m", r.motor_torque_n_m[a:n], EMA,
                  "Motor torque (N m)")
-    out += telemetry_series(r.telemetry, n)
-    out += _pair("faults/{side}/injected", "injected fault", "1", r.fault_injected[:n],
+    out += telemetry_series(r.telemetry, n, a)
+    out += _pair("faults/{side}/injected", "injected fault", "1", r.fault_injected[a:n],
                  OBSERVER, "Injected faults (ground truth)")
-    out += [Series("skip/roll", "skip roll", "rad", r.skip_roll_rad[:n], PALETTE[5], PLANT,
+    out += [Series("skip/roll", "skip roll", "rad", r.skip_roll_rad[a:n], PALETTE[5], PLANT,
                    "Skip roll (rad)"),
-            Series("skip/position", "skip position", "m", r.skip_position_m[:n], PALETTE[5],
+            Series("skip/position", "skip position", "m", r.skip_position_m[a:n], PALETTE[5],
                    PLANT, "Skip position (m, up)"),
-            Series("drum/angle", "drum angle", "rad", r.drum_angle_rad[:n], PALETTE[7], PLANT,
+            Series("drum/angle", "drum angle", "rad", r.drum_angle_rad[a:n], PALETTE[7], PLANT,
                    "Drum angle (rad)")]
     # the winding schedule is smooth: the 3D frame rate is plenty
     out += _pair("rope/{side}/vertical_length", "vertical rope length", "m",
-                 r.vertical_length_m[:n], PLANT, "Vertical rope length l_v (m)",
-                 stride=FRAME_EVERY)
+                 r.vertical_length_m[_first(a, FRAME_EVERY):n], PLANT,
+                 "Vertical rope length l_v (m)", stride=FRAME_EVERY)
     return out
+
+
+def _first(start: int, stride: int) -> int:
+    """The first multiple of ``stride`` at or after ``start``."""
+    return -(-start // stride) * stride
 
 
 # telemetry key -> (entity path, legend label, unit, panel); "{side}" for (n, 2) records
@@ -165,15 +171,16 @@ def _telemetry_place(key: str, width: int) -> tuple[str, str, str, str]:
     return f"controller{side}/{key}", words, "", words.capitalize()
 
 
-def telemetry_series(telemetry: Mapping[str, np.ndarray], n: int) -> list[Series]:
-    """Every 1-D or 2-D telemetry record: two columns map to left/right, other widths stay one
-    entity with one series per column."""
+def telemetry_series(telemetry: Mapping[str, np.ndarray], n: int,
+                     start: int = 0) -> list[Series]:
+    """Every 1-D or 2-D telemetry record (samples ``start`` .. ``n - 1``): two columns map to
+    left/right, other widths stay one entity with one series per column."""
     out: list[Series] = []
     for i, (key, arr) in enumerate(sorted(telemetry.items())):
         arr = np.asarray(arr, dtype=float)
         if arr.ndim not in (1, 2) or len(arr) < n:
             continue
-        arr = arr[:n]
+        arr = arr[start:n]
         width = 1 if arr.ndim == 1 else arr.shape[1]
         path, label, unit, panel = _telemetry_place(key, width)
         if width == 2 and "{side}" in path:
@@ -290,8 +297,18 @@ class HoistGeometry:
                                    colors=[color], fill_mode=solid)
         return None
 
-    def frames(self, qpos: np.ndarray, tension: np.ndarray, exaggeration: float) -> Frames:
-        """The scene at F frames from their qpos (F, nq) and load-cell tensions (F, 2)."""
+    def frames(self, qpos: np.ndarray, tension: np.ndarray, exaggeration: float,
+               q0: np.ndarray | None = None) -> Frames:
+        """The scene at F frames from their qpos (F, nq) and load-cell tensions (F, 2).
+        Motion is exaggerated about the first frame, or about ``q0`` when given (a live
+        stream passes the run's first frame with each chunk: the same frames result)."""
+        if q0 is None:
+            return self._frames(qpos, tension, exaggeration)
+        f = self._frames(np.vstack([q0, qpos]), np.vstack([tension[:1], tension]),
+                         exaggeration)
+        return Frames(f.xpos[1:], f.xquat[1:], f.ropes[1:], f.links[1:])
+
+    def _frames(self, qpos: np.ndarray, tension: np.ndarray, exaggeration: float) -> Frames:
         p, k = self.p, exaggeration
         q0 = qpos[0]
         # rope wound onto each groove since the first frame, from the drum's actual angle (the
@@ -472,13 +489,18 @@ def write_comparison(rollouts: Mapping[str, Rollout], path: str | os.PathLike,
     runs = []
     for i, (name, r) in enumerate(rollouts.items()):
         color = PALETTE[i % len(PALETTE)]
-        series = [dataclasses.replace(s, label=f"{name} {s.label}", color=_shade(
-            color, 1.8) if "/right" in s.path else color) for s in signal_series(r)]
+        series = comparison_series(signal_series(r), name, color)
         runs.append(_Run(name, f"{name}/", r, errors.get(name), series, color))
     meta = dict(first.meta)
     meta.pop("controller", None)
     _write(path, runs, params, k, COMPARISON_APPLICATION_ID,
            title or f"{_run_title(meta)}: {', '.join(rollouts)}")
+
+
+def comparison_series(series: list[Series], name: str, color: Color) -> list[Series]:
+    """A comparison's series of run ``name``: labels prefixed, one colour (lighter right)."""
+    return [dataclasses.replace(s, label=f"{name} {s.label}", color=_shade(
+        color, 1.8) if "/right" in s.path else color) for s in series]
 
 
 def _run_title(meta: Mapping) -> str:
@@ -506,19 +528,27 @@ def _write(path: str | os.PathLike, runs: list[_Run], params: PlantParams, k: fl
                 _log_scene(rec, run, geometry, frames, times, k, offset)
 
 
-def _scene(run: _Run, params: PlantParams, k: float):
-    """(HoistGeometry, Frames, frame times) or None, and a note when there is no 3D scene."""
-    r = run.rollout
+def scene_geometry(r: Rollout, params: PlantParams) -> tuple[HoistGeometry | None, str | None]:
+    """The 3D geometry for a run's stored frames, or None and a note saying why there is
+    none (an ODE run, frames that do not fit the model)."""
     if r.meta.get("plant", "mujoco") != "mujoco":
         return None, f"no 3D scene: the {r.meta['plant']} plant stores no MuJoCo qpos frames"
     plant = MujocoPlant(params, r.meta.get("timestep_s") or choose_timestep(params))
     if r.frame_qpos.ndim != 2 or r.frame_qpos.shape[1] != plant.model.nq:
         return None, (f"no 3D scene: the stored frames have {r.frame_qpos.shape[-1]} columns, "
                       f"the model has nq = {plant.model.nq}")
+    return HoistGeometry(plant), None
+
+
+def _scene(run: _Run, params: PlantParams, k: float):
+    """(HoistGeometry, Frames, frame times) or None, and a note when there is no 3D scene."""
+    r = run.rollout
+    geometry, note = scene_geometry(r, params)
+    if geometry is None:
+        return None, note
     idx = r.frame_samples
     if len(idx) == 0:
         return None, "no 3D scene: no frame was reached"
-    geometry = HoistGeometry(plant)
     frames = geometry.frames(r.frame_qpos[: len(idx)], r.tension_n[idx], k)
     return (geometry, frames, r.time_s[idx]), None
 
@@ -554,67 +584,83 @@ def _duration(times: np.ndarray) -> rr.TimeColumn:
     return rr.TimeColumn(TIMELINE, duration=np.asarray(times, dtype=float))
 
 
-def _log_signals(rec: rr.RecordingStream, run: _Run) -> None:
-    r, n = run.rollout, run.rollout.samples_done
-    if n == 0:
+def _log_signals(rec: rr.RecordingStream, run: _Run, start: int = 0, stop: int | None = None,
+                 static: bool = True) -> None:
+    """Send ``run.series`` (samples ``start`` .. ``stop - 1``, default up to ``samples_done``,
+    as the series were made) and the +/-10 % limit lines over that span; ``static``: the
+    legend names and colours too (once per entity)."""
+    r = run.rollout
+    n = r.samples_done if stop is None else stop
+    if n <= start:
         return
-    indexes = {1: [_duration(r.time_s[:n])]}
+    indexes = {1: [_duration(r.time_s[start:n])]}
     for s in run.series:
         if s.stride not in indexes:
-            indexes[s.stride] = [_duration(r.time_s[:n:s.stride])]
+            indexes[s.stride] = [_duration(r.time_s[_first(start, s.stride):n:s.stride])]
         path = run.prefix + s.path
         unit = f" ({s.unit})" if s.unit and s.unit != "1" else ""
-        if s.width == 1:
-            names = [f"{s.label}{unit}"]
-            colors = [s.color]
-        else:
-            names = [f"{s.label}[{j}]{unit}" for j in range(s.width)]
-            colors = [PALETTE[j % len(PALETTE)] for j in range(s.width)]
-        rec.log(path, rr.SeriesLines(names=names, colors=colors, widths=1.5), static=True)
-        rec.send_columns(path, indexes=indexes[s.stride],
-                         columns=rr.Scalars.columns(scalars=s.values))
-    ends = [_duration(r.time_s[[0, n - 1]])]
+        if static:
+            if s.width == 1:
+                names = [f"{s.label}{unit}"]
+                colors = [s.color]
+            else:
+                names = [f"{s.label}[{j}]{unit}" for j in range(s.width)]
+                colors = [PALETTE[j % len(PALETTE)] for j in range(s.width)]
+            rec.log(path, rr.SeriesLines(names=names, colors=colors, widths=1.5), static=True)
+        if len(s.values):
+            rec.send_columns(path, indexes=indexes[s.stride],
+                             columns=rr.Scalars.columns(scalars=s.values))
+    ends = [_duration(r.time_s[[start, n - 1]])]
     for sign, name in ((1, "upper"), (-1, "lower")):
         path = f"{run.prefix}tension/ratio_limits/{name}"
-        label = f"{'+' if sign > 0 else '-'}{100 * REGULATION_LIMIT:g} % limit"
-        rec.log(path, rr.SeriesLines(names=[label], colors=[LIMIT_COLOR], widths=1.0),
-                static=True)
+        if static:
+            label = f"{'+' if sign > 0 else '-'}{100 * REGULATION_LIMIT:g} % limit"
+            rec.log(path, rr.SeriesLines(names=[label], colors=[LIMIT_COLOR], widths=1.0),
+                    static=True)
         rec.send_columns(path, indexes=ends, columns=rr.Scalars.columns(
             scalars=np.full(2, sign * REGULATION_LIMIT)))
 
 
-def fault_windows(t: np.ndarray, injected: np.ndarray) -> list[tuple[float, float]]:
-    """(start, stop) of the runs of a non-zero injected-fault record; gaps shorter than
-    FAULT_GAP_S (the zeros of a sine resistance) do not split a window."""
-    on = np.flatnonzero(injected != 0)
-    if len(on) == 0:
-        return []
-    dt = np.diff(t).min() if len(t) > 1 else 1.0
-    breaks = np.flatnonzero(np.diff(t[on]) > max(FAULT_GAP_S, 1.5 * dt))
-    starts = np.concatenate([[on[0]], on[breaks + 1]])
-    stops = np.concatenate([on[breaks], [on[-1]]])
-    return [(float(t[a]), float(t[b])) for a, b in zip(starts, stops, strict=True)]
-
-
-def _log_events(rec: rr.RecordingStream, run: _Run) -> None:
-    r, n = run.rollout, run.rollout.samples_done
-    period = r.meta.get("control_period_s") or (
+def _period(r: Rollout) -> float:
+    return r.meta.get("control_period_s") or (
         float(r.time_s[1] - r.time_s[0]) if r.samples > 1 else 1e-3)
-    events: list[tuple[float, str, str]] = [(0.0, "INFO", f"{run.name}: run started")]
+
+
+def fault_events(r: Rollout, n: int) -> list[tuple[float, str, str]]:
+    """(time, level, text) of the injected fault windows over the first ``n`` samples."""
+    period = _period(r)
+    events = []
     for i, side in enumerate(SIDES):
         for a, b in fault_windows(r.time_s[:n], r.fault_injected[:n, i]):
             events.append((a, "WARN", f"{side} EMA fault injected (ground truth)"))
             if b < r.time_s[n - 1]:
                 events.append((b + period, "INFO", f"{side} EMA fault removed"))
+    return events
+
+
+def end_event(run: _Run) -> tuple[float, str, str]:
+    """The run's last event: its error at the failure time, or its completion."""
+    r, n = run.rollout, run.rollout.samples_done
+    period = _period(r)
     if run.error:
-        events.append((n * period, "ERROR", run.error))
-    else:
-        events.append(((n - 1) * period if n else 0.0, "INFO",
-                       f"{run.name}: run complete, {n} samples"))
-    events.sort(key=lambda e: e[0])
+        return (n * period, "ERROR", run.error)
+    return ((n - 1) * period if n else 0.0, "INFO", f"{run.name}: run complete, {n} samples")
+
+
+def _send_events(rec: rr.RecordingStream, run: _Run,
+                 events: list[tuple[float, str, str]]) -> None:
+    if not events:
+        return
+    events = sorted(events, key=lambda e: e[0])
     t, level, text = zip(*events, strict=True)
     rec.send_columns(f"{run.prefix}events", indexes=[_duration(np.array(t))],
                      columns=rr.TextLog.columns(text=list(text), level=list(level)))
+
+
+def _log_events(rec: rr.RecordingStream, run: _Run) -> None:
+    r = run.rollout
+    _send_events(rec, run, [(0.0, "INFO", f"{run.name}: run started"),
+                            *fault_events(r, r.samples_done), end_event(run)])
 
 
 def _log_about(rec: rr.RecordingStream, run: _Run, k: float, note: str | None) -> None:
@@ -655,6 +701,14 @@ def _log_about(rec: rr.RecordingStream, run: _Run, k: float, note: str | None) -
 
 def _log_scene(rec: rr.RecordingStream, run: _Run, g: HoistGeometry, frames: Frames,
                times: np.ndarray, k: float, offset: np.ndarray) -> None:
+    _log_scene_static(rec, run, g, k, offset)
+    _log_frames(rec, run, g, frames, times)
+
+
+def _log_scene_static(rec: rr.RecordingStream, run: _Run, g: HoistGeometry, k: float,
+                      offset: np.ndarray) -> None:
+    """The hoist's geoms in their body frames, the rope and load-cell line styles, the
+    scene label."""
     root = f"{run.prefix}hoist"
     rec.log(root, rr.Transform3D(translation=offset), static=True)
     m, p = g.model, g.p
@@ -664,25 +718,34 @@ def _log_scene(rec: rr.RecordingStream, run: _Run, g: HoistGeometry, frames: Fra
         parent = "world" if body == 0 else g.body_name(body)
         if arch is not None:
             rec.log(f"{root}/{parent}/{g.geom_name(geom)}", arch, static=True)
+    rope_colors = [_shade(c, 0.8) for c in SIDE_COLORS] if run.color is None else \
+        [run.color, _shade(run.color, 0.6)]
+    for name, radius in (("ropes", 1.5), ("load_cells", 3.0)):
+        rec.log(f"{root}/{name}", rr.LineStrips3D.from_fields(
+            colors=rope_colors, radii=rr.components.Radius.ui_points([radius, radius]),
+            labels=list(SIDES)), static=True)
+    label = f"{run.name}: carriage and skip motion x{k:g}" if k != 1 else f"{run.name}: true scale"
+    top = [0.0, 0.0, p.vertical_rope_length_m + 3 * p.sheave_radius_m]
+    rec.log(f"{root}/label", rr.Points3D([top], labels=[label], radii=[1e-6],
+                                         show_labels=True), static=True)
+
+
+def _log_frames(rec: rr.RecordingStream, run: _Run, g: HoistGeometry, frames: Frames,
+                times: np.ndarray) -> None:
+    """Body poses and rope polylines at the stored frames' ``times``."""
+    nf = len(times)
+    if nf == 0:
+        return
+    root = f"{run.prefix}hoist"
     index = [_duration(times)]
     for j, body in enumerate(g.bodies):
         rec.send_columns(f"{root}/{g.body_name(body)}", indexes=index,
                          columns=rr.Transform3D.columns(
                              translation=frames.xpos[:, j],
                              quaternion=frames.xquat[:, j][:, [1, 2, 3, 0]]))
-    nf = len(times)
-    rope_colors = [_shade(c, 0.8) for c in SIDE_COLORS] if run.color is None else \
-        [run.color, _shade(run.color, 0.6)]
-    for name, strips, radius in (("ropes", frames.ropes, 1.5), ("load_cells", frames.links, 3.0)):
-        rec.log(f"{root}/{name}", rr.LineStrips3D.from_fields(
-            colors=rope_colors, radii=rr.components.Radius.ui_points([radius, radius]),
-            labels=list(SIDES)), static=True)
+    for name, strips in (("ropes", frames.ropes), ("load_cells", frames.links)):
         rec.send_columns(f"{root}/{name}", indexes=index, columns=rr.LineStrips3D.columns(
             strips=strips.reshape(nf * 2, *strips.shape[2:])).partition(np.full(nf, 2)))
-    label = f"{run.name}: carriage and skip motion x{k:g}" if k != 1 else f"{run.name}: true scale"
-    top = [0.0, 0.0, p.vertical_rope_length_m + 3 * p.sheave_radius_m]
-    rec.log(f"{root}/label", rr.Points3D([top], labels=[label], radii=[1e-6],
-                                         show_labels=True), static=True)
 
 
 # --------------------------------------------------------------------------------- blueprint

@@ -11,6 +11,7 @@ import numpy as np
 from twin.sim.metrics import tension_metrics
 
 FRAME_EVERY = 20             # the full coordinate vector is stored every 20 samples (50 Hz)
+FAULT_GAP_S = 0.05           # injected-fault gaps shorter than this (sine zeros) are one window
 
 
 @dataclass
@@ -85,3 +86,16 @@ class Rollout:
                    drum_angle_rad=np.zeros(n), motor_torque_n_m=z2(), vertical_length_m=z2(),
                    frame_qpos=np.zeros((n // FRAME_EVERY + 1, ncoord)), telemetry=tel,
                    static_tension_n=static_tension_n)
+
+
+def fault_windows(t: np.ndarray, injected: np.ndarray) -> list[tuple[float, float]]:
+    """(start, stop) of the runs of a non-zero injected-fault record; gaps shorter than
+    FAULT_GAP_S (the zeros of a sine resistance) do not split a window."""
+    on = np.flatnonzero(injected != 0)
+    if len(on) == 0:
+        return []
+    dt = np.diff(t).min() if len(t) > 1 else 1.0
+    breaks = np.flatnonzero(np.diff(t[on]) > max(FAULT_GAP_S, 1.5 * dt))
+    starts = np.concatenate([[on[0]], on[breaks + 1]])
+    stops = np.concatenate([on[breaks], [on[-1]]])
+    return [(float(t[a]), float(t[b])) for a, b in zip(starts, stops, strict=True)]

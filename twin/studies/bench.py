@@ -58,17 +58,25 @@ def closed_loop(controller: str = "pid", preset: str = "lab", duration_s: float 
             "overhead_ratio": wall / bare, "target_ratio": TARGETS.get(controller)}
 
 
+CONTROLLERS = ("pid", "afodst")
+
+
 def run_benchmarks(print_fn: Callable[[str], None] = print,
-                   controllers: tuple[str, ...] = ("pid", "afodst")) -> dict:
+                   controllers: tuple[str, ...] = CONTROLLERS, duration_s: float = 12.0,
+                   progress: Callable[[], None] | None = None) -> dict:
+    """:func:`closed_loop` of each controller over ``duration_s`` simulated seconds, printed
+    as it goes; ``progress()`` after each."""
     out = []
     for name in controllers:
-        res = closed_loop(name)
+        res = closed_loop(name, duration_s=duration_s)
         out.append(res)
         target = f"   (target <= {res['target_ratio']:g})" if res["target_ratio"] else ""
-        print_fn(f"lab, {name}, {res['sim_s']:.0f} s at dt {res['timestep_s']:.3g} s")
+        print_fn(f"lab, {name}, {res['sim_s']:g} s at dt {res['timestep_s']:.3g} s")
         print_fn(f"  closed loop   {res['closed_loop_wall_s']:.3f} s wall  "
                  f"{res['realtime_factor']:6.1f}x real time")
         print_fn(f"  bare mj_step  {res['bare_step_wall_s']:.3f} s wall  "
                  f"{res['bare_realtime_factor']:6.1f}x real time")
         print_fn(f"  ratio closed loop / bare = {res['overhead_ratio']:.2f}{target}")
+        if progress is not None:
+            progress()
     return {"closed_loop": out}

@@ -4,6 +4,9 @@ by side and figures in the spirit of its Figs 7-10."""
 
 from __future__ import annotations
 
+import contextlib
+import math
+import multiprocessing
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -28,20 +31,33 @@ PAPER = {1: {"afsmc": (20.062, 0.927), "afodst": (18.171, 0.833)},
 PAPER_MAX_RATIO_NO_FAULT = {"afsmc": 0.0522, "afodst": 0.0474}
 
 
-def _one(args: tuple[str, int, int, float]) -> Rollout:
-    name, condition, seed, duration = args
+def _one(args: tuple[str, int, int, float, Any]) -> Rollout:
+    name, condition, seed, duration, live = args
     p = PRESETS["lab"]
+    hook = live.hook(name, condition) if live is not None else None
     return run(p, make_controller(name, p), condition_faults(condition, duration), duration,
-               seed, meta={"condition": condition})
+               seed, meta={"condition": condition}, on_chunk=hook)
 
 
 def run_table2(seed: int = 0, duration_s: float = 12.0, workers: int = 2,
-               progress: Callable[[], None] | None = None
+               progress: Callable[[], None] | None = None, live: Any = None
                ) -> tuple[list[dict[str, Any]], dict[tuple[int, str], Rollout]]:
-    jobs = [(c, k, seed, duration_s) for k in CONDITIONS for c in CONTROLLERS]
+    """Every (condition, controller) run on ``workers`` processes (0: in this one, in
+    order). ``live``: an object whose ``hook(controller, condition)`` gives each run's
+    ``on_chunk`` hook, called in the process that runs it (``twin.io.live.ComparisonLive``);
+    with it, workers start fresh (``spawn``) rather than as forks of a process that may run
+    rerun's threads."""
+    jobs = [(c, k, seed, duration_s, live) for k in CONDITIONS for c in CONTROLLERS]
     runs: dict[tuple[int, str], Rollout] = {}
-    with ProcessPoolExecutor(max_workers=workers) as ex:
-        for (name, k, _, _), r in zip(jobs, ex.map(_one, jobs), strict=True):
+    context = multiprocessing.get_context("spawn") if live is not None else None
+    with contextlib.ExitStack() as stack:
+        if workers > 0:
+            ex = stack.enter_context(ProcessPoolExecutor(max_workers=workers,
+                                                         mp_context=context))
+            results = ex.map(_one, jobs)
+        else:
+            results = map(_one, jobs)
+        for (name, k, _, _, _), r in zip(jobs, results, strict=True):
             runs[k, name] = r
             if progress:
                 progress()
@@ -54,9 +70,14 @@ def shape_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """What must reproduce (SPEC Sec. 6), checked on the rows."""
     by = {(r["condition"], r["controller"]): r for r in rows}
     out: dict[str, Any] = {}
+    def growth(c: str, key: str) -> float:
+        # NaN when condition 1 has no tension difference (a run shorter than the hoist's start)
+        before = by[1, c][key]
+        return by[4, c][key] / before if before > 0 else math.nan
+
     for c in ("afsmc", "afodst", "pid"):
-        out[f"{c}_rss_growth_1_to_4"] = by[4, c]["rss_n"] / by[1, c]["rss_n"]
-        out[f"{c}_max_growth_1_to_4"] = by[4, c]["max_abs_n"] / by[1, c]["max_abs_n"]
+        out[f"{c}_rss_growth_1_to_4"] = growth(c, "rss_n")
+        out[f"{c}_max_growth_1_to_4"] = growth(c, "max_abs_n")
     out["paper_afsmc_growth"] = (66.527 / 20.062, 2.802 / 0.927)
     out["paper_afodst_growth"] = (21.399 / 18.171, 1.015 / 0.833)
     out["afodst_no_worse_than_afsmc"] = {

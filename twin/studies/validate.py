@@ -248,29 +248,40 @@ def case_stick_slip(p: PlantParams) -> dict[str, Any]:
                  mujoco_rms_n=mj.metrics()["rms_n"], ode_rms_n=od.metrics()["rms_n"])
 
 
+CASES = ("a", "b", "c", "d", "e", "f")
+
+
 def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = print,
-                   friction_case: bool = True) -> dict[str, Any]:
-    """All cases on ``preset_name`` with one rope segment; prints a table as it goes.
+                   friction_case: bool = True, cases: tuple[str, ...] | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """All cases (or the letters in ``cases``) on ``preset_name`` with one rope segment;
+    prints a table as it goes and calls ``progress(done, total)`` after each case.
     ``friction_case``: add case f (when the preset has drivetrain friction)."""
     p = preset(preset_name).replace(rope_segments=1)
     print_fn(f"MJCF vs ODE, preset {preset_name}, one rope segment per span "
              "(reference: the ODE)")
     print_fn(f"  {'case':<62} {'nrmse':>10} {'tol':>8}  result  wall")
-    cases: list[dict[str, Any]] = []
-    steps: list[Callable[[], list[dict[str, Any]] | dict[str, Any]]] = [
-        lambda: case_static(p), lambda: case_current_step(p), lambda: case_hoisting(p),
-        lambda: case_closed_loop(p, preset_name=preset_name), lambda: case_modes(p)]
+    results: list[dict[str, Any]] = []
+    steps: list[tuple[str, Callable[[], list[dict[str, Any]] | dict[str, Any]]]] = [
+        ("a", lambda: case_static(p)), ("b", lambda: case_current_step(p)),
+        ("c", lambda: case_hoisting(p)),
+        ("d", lambda: case_closed_loop(p, preset_name=preset_name)),
+        ("e", lambda: case_modes(p))]
     if friction_case and getattr(p, "drivetrain_friction_n_m", 0.0) > 0:
-        steps.append(lambda: case_stick_slip(p))
-    for step in steps:
+        steps.append(("f", lambda: case_stick_slip(p)))
+    if cases is not None:
+        steps = [(letter, step) for letter, step in steps if letter in cases]
+    for i, (_, step) in enumerate(steps, 1):
         t0 = time.perf_counter()
         got = step()
         wall = time.perf_counter() - t0
         for c in got if isinstance(got, list) else [got]:
-            cases.append(c)
+            results.append(c)
             print_fn(f"  {c['name']:<62} {c['nrmse']:>10.3g} {c['tolerance']:>8.3g}  "
                      f"{'pass' if c['passed'] else 'FAIL':<6}  {wall:.1f} s")
-    failed = [c["name"] for c in cases if not c["passed"]]
+        if progress is not None:
+            progress(i, len(steps))
+    failed = [c["name"] for c in results if not c["passed"]]
     print_fn("all cases pass" if not failed else f"{len(failed)} case(s) fail: " +
              "; ".join(failed))
-    return {"preset": preset_name, "cases": cases}
+    return {"preset": preset_name, "cases": results}
