@@ -127,10 +127,13 @@ def test_robust_tuning_with_a_tiny_budget_improves_on_the_starting_point():
     assert spec("afodst", g) == res["objective_rms_n"]         # the stored gains were scored
 
 
-def test_tune_writes_only_its_output_never_the_stored_defaults(tmp_path, monkeypatch):
+def test_tune_writes_only_its_output_never_the_stored_defaults(tmp_path, monkeypatch,
+                                                               capsys):
     before = store.stored_path().read_bytes()
     monkeypatch.chdir(tmp_path)
-    assert main(["tune", "--controller", "pid", "--budget", "1"]) == 0
+    assert main(["tune", "--controller", "pid", "--budget", "1", "--json", "-"]) == 0
+    out = json.loads(capsys.readouterr().out)              # --json -: only JSON on stdout
+    assert out["results"]["pid"]["budget"] == 1
     written = json.loads((tmp_path / "tuned_gains.json").read_text())     # the default --output
     assert "pid" in written["controllers"] and "--budget 1" in written["controllers"]["pid"][
         "command"]

@@ -128,18 +128,25 @@ def build_parser() -> argparse.ArgumentParser:
                     help="comma-separated case letters to run (default: all, a-f)")
     _json_flag(va, "cases (CONTRACT: name, quantity, nrmse, tolerance, passed)")
     _quiet_flag(va)
-    mo = sub.add_parser("modes", help="natural frequencies (drum held, brakes on)")
+    mo = sub.add_parser("modes", help="natural frequencies (drum held, brakes on)",
+                        description="Natural frequencies of the MJCF model linearized about "
+                                    "its static equilibrium, drum held and brakes on.")
     _scenario_flags(mo)
     mo.add_argument("--segments", type=int, metavar="N",
                     help="rope segments per vertical span (default: the preset's)")
     _json_flag(mo, "frequencies")
     _quiet_flag(mo)
-    pa = sub.add_parser("params", help="resolved parameter set (value, unit, source)")
+    pa = sub.add_parser("params", help="resolved parameter set (value, unit, source)",
+                        description="Every parameter of the resolved set (preset, scenario "
+                                    "overrides), SI units, with its source.")
     _scenario_flags(pa)
     _json_flag(pa, "parameters (SI units, names as in [plant_overrides])")
     _quiet_flag(pa)
     ex = sub.add_parser("export-mjcf", help="standalone MJCF of the compiled plant, at rest "
-                                            "for MuJoCo's viewer (models/README.md)")
+                                            "for MuJoCo's viewer (models/README.md)",
+                        description="The compiled plant as a standalone MJCF file whose "
+                                    "default state is the static equilibrium "
+                                    "(models/README.md).")
     _scenario_flags(ex)
     ex.add_argument("--segments", type=int, metavar="N",
                     help="rope segments per vertical span (default: the preset's)")
