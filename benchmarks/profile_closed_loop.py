@@ -42,7 +42,7 @@ def main(name: str = "afodst", duration_s: float = 12.0) -> None:
 
     plant = MujocoPlant.from_params(p)
     eq = plant.solve_equilibrium()
-    xml = plant.standalone_xml(eq)
+    xml = plant.standalone_xml(eq, display_ropes=False)       # as twin.studies.bench
     nsteps = int(round(duration_s / plant.dt))
     n = int(round(duration_s / p.control_period_s))
     bare = bare_step_seconds(xml, nsteps)

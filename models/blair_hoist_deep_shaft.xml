@@ -14,67 +14,68 @@
     <geom name="left_guide_rail" type="box" material="rail" pos="-0.66000000000000003 0 750" size="0.017999999999999999 0.017999999999999999 750"/>
     <geom name="right_guide_rail" type="box" material="rail" pos="0.66000000000000003 0 750" size="0.017999999999999999 0.017999999999999999 750"/>
     <body name="drum" pos="0 55.883008588991068 1446.9669914110088">
-      <joint name="drum_hinge" type="hinge" axis="1 0 0"/>
+      <joint name="drum_hinge" ref="0" type="hinge" axis="1 0 0"/>
       <inertial pos="0 0 0" mass="1" diaginertia="1000000 1000000 1000000"/>
       <geom name="drum_shell" type="cylinder" material="steel" euler="0 1.5708 0" size="3.5499999999999998 0.54000000000000004"/>
       <geom name="drum_marker" type="box" rgba="0.8 0.1 0.1 1" pos="0 0 3.5499999999999998" size="0.55200000000000005 0.17749999999999999 0.17749999999999999"/>
     </body>
     <body name="left_carriage" pos="-0.29999999999999999 2.8500000000000001 1500">
-      <joint name="left_carriage_slide" type="slide" axis="0 0 1"/>
+      <site name="left_rope_sheave_side" pos="0 -1.425 4.2750000000000004" size="0.0089999999999999993" group="3"/>
+      <joint name="left_carriage_slide" ref="-0.0032636871559672334" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="12500" diaginertia="1e-3 1e-3 1e-3"/>
       <geom name="left_carriage_block" type="box" material="rail" pos="0 0 -4.5600000000000005" size="0.12 3.4199999999999999 1.1400000000000001"/>
       <body name="left_sheave">
-        <joint name="left_sheave_hinge" type="hinge" axis="1 0 0"/>
+        <joint name="left_sheave_hinge" ref="-0.072177425156485855" type="hinge" axis="1 0 0"/>
         <inertial pos="0 0 0" mass="12500" diaginertia="60000 60000 60000"/>
         <geom name="left_sheave_wheel" type="cylinder" material="steel" euler="0 1.5708 0" size="2.8500000000000001 0.059999999999999998"/>
         <geom name="left_sheave_spoke" type="box" rgba="0.8 0.1 0.1 1" size="0.066000000000000003 2.5649999999999999 0.22800000000000001"/>
         <body name="left_rope_end">
-          <joint name="left_rope_end_slide" type="slide" axis="0 0 1" armature="500"/>
+          <joint name="left_rope_end_slide" ref="-3.3591633143693622" type="slide" axis="0 0 1" armature="500"/>
           <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
           <body name="left_vertical_node1" gravcomp="1">
-            <joint name="left_vertical_node1_slide" class="rope_node"/>
+            <joint name="left_vertical_node1_slide" ref="-0.46160261595864349" class="rope_node"/>
             <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
             <body name="left_vertical_node2" gravcomp="1">
-              <joint name="left_vertical_node2_slide" class="rope_node"/>
+              <joint name="left_vertical_node2_slide" ref="-0.70680306383042124" class="rope_node"/>
               <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
               <body name="left_vertical_node3" gravcomp="1">
-                <joint name="left_vertical_node3_slide" class="rope_node"/>
+                <joint name="left_vertical_node3_slide" ref="-0.94457069246728531" class="rope_node"/>
                 <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                 <body name="left_vertical_node4" gravcomp="1">
-                  <joint name="left_vertical_node4_slide" class="rope_node"/>
+                  <joint name="left_vertical_node4_slide" ref="-1.1749055018692356" class="rope_node"/>
                   <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                   <body name="left_vertical_node5" gravcomp="1">
-                    <joint name="left_vertical_node5_slide" class="rope_node"/>
+                    <joint name="left_vertical_node5_slide" ref="-1.397807492036272" class="rope_node"/>
                     <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                     <body name="left_vertical_node6" gravcomp="1">
-                      <joint name="left_vertical_node6_slide" class="rope_node"/>
+                      <joint name="left_vertical_node6_slide" ref="-1.6132766629683946" class="rope_node"/>
                       <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                       <body name="left_vertical_node7" gravcomp="1">
-                        <joint name="left_vertical_node7_slide" class="rope_node"/>
+                        <joint name="left_vertical_node7_slide" ref="-1.8213130146656034" class="rope_node"/>
                         <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                         <body name="left_vertical_node8" gravcomp="1">
-                          <joint name="left_vertical_node8_slide" class="rope_node"/>
+                          <joint name="left_vertical_node8_slide" ref="-2.0219165471278986" class="rope_node"/>
                           <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                           <body name="left_vertical_node9" gravcomp="1">
-                            <joint name="left_vertical_node9_slide" class="rope_node"/>
+                            <joint name="left_vertical_node9_slide" ref="-2.2150872603552796" class="rope_node"/>
                             <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                             <body name="left_vertical_node10" gravcomp="1">
-                              <joint name="left_vertical_node10_slide" class="rope_node"/>
+                              <joint name="left_vertical_node10_slide" ref="-2.4008251543477472" class="rope_node"/>
                               <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                               <body name="left_vertical_node11" gravcomp="1">
-                                <joint name="left_vertical_node11_slide" class="rope_node"/>
+                                <joint name="left_vertical_node11_slide" ref="-2.5791302291053007" class="rope_node"/>
                                 <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                 <body name="left_vertical_node12" gravcomp="1">
-                                  <joint name="left_vertical_node12_slide" class="rope_node"/>
+                                  <joint name="left_vertical_node12_slide" ref="-2.7500024846279407" class="rope_node"/>
                                   <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                   <body name="left_vertical_node13" gravcomp="1">
-                                    <joint name="left_vertical_node13_slide" class="rope_node"/>
+                                    <joint name="left_vertical_node13_slide" ref="-2.9134419209156666" class="rope_node"/>
                                     <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                     <body name="left_vertical_node14" gravcomp="1">
-                                      <joint name="left_vertical_node14_slide" class="rope_node"/>
+                                      <joint name="left_vertical_node14_slide" ref="-3.0694485379684791" class="rope_node"/>
                                       <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                       <body name="left_vertical_node15" gravcomp="1">
-                                        <joint name="left_vertical_node15_slide" class="rope_node"/>
+                                        <joint name="left_vertical_node15_slide" ref="-3.2180223357863773" class="rope_node"/>
                                         <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                       </body>
                                     </body>
@@ -95,66 +96,67 @@
       </body>
     </body>
     <body name="left_rotor" pos="-0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="left_rotor_hinge" ref="0" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>
     <body name="right_carriage" pos="0.29999999999999999 2.8500000000000001 1500">
-      <joint name="right_carriage_slide" type="slide" axis="0 0 1"/>
+      <site name="right_rope_sheave_side" pos="0 -1.425 4.2750000000000004" size="0.0089999999999999993" group="3"/>
+      <joint name="right_carriage_slide" ref="-0.0032636871559672334" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="12500" diaginertia="1e-3 1e-3 1e-3"/>
       <geom name="right_carriage_block" type="box" material="rail" pos="0 0 -4.5600000000000005" size="0.12 3.4199999999999999 1.1400000000000001"/>
       <body name="right_sheave">
-        <joint name="right_sheave_hinge" type="hinge" axis="1 0 0"/>
+        <joint name="right_sheave_hinge" ref="-0.072177425156485855" type="hinge" axis="1 0 0"/>
         <inertial pos="0 0 0" mass="12500" diaginertia="60000 60000 60000"/>
         <geom name="right_sheave_wheel" type="cylinder" material="steel" euler="0 1.5708 0" size="2.8500000000000001 0.059999999999999998"/>
         <geom name="right_sheave_spoke" type="box" rgba="0.8 0.1 0.1 1" size="0.066000000000000003 2.5649999999999999 0.22800000000000001"/>
         <body name="right_rope_end">
-          <joint name="right_rope_end_slide" type="slide" axis="0 0 1" armature="500"/>
+          <joint name="right_rope_end_slide" ref="-3.3591633143693622" type="slide" axis="0 0 1" armature="500"/>
           <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
           <body name="right_vertical_node1" gravcomp="1">
-            <joint name="right_vertical_node1_slide" class="rope_node"/>
+            <joint name="right_vertical_node1_slide" ref="-0.46160261595864349" class="rope_node"/>
             <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
             <body name="right_vertical_node2" gravcomp="1">
-              <joint name="right_vertical_node2_slide" class="rope_node"/>
+              <joint name="right_vertical_node2_slide" ref="-0.70680306383042124" class="rope_node"/>
               <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
               <body name="right_vertical_node3" gravcomp="1">
-                <joint name="right_vertical_node3_slide" class="rope_node"/>
+                <joint name="right_vertical_node3_slide" ref="-0.94457069246728531" class="rope_node"/>
                 <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                 <body name="right_vertical_node4" gravcomp="1">
-                  <joint name="right_vertical_node4_slide" class="rope_node"/>
+                  <joint name="right_vertical_node4_slide" ref="-1.1749055018692356" class="rope_node"/>
                   <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                   <body name="right_vertical_node5" gravcomp="1">
-                    <joint name="right_vertical_node5_slide" class="rope_node"/>
+                    <joint name="right_vertical_node5_slide" ref="-1.397807492036272" class="rope_node"/>
                     <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                     <body name="right_vertical_node6" gravcomp="1">
-                      <joint name="right_vertical_node6_slide" class="rope_node"/>
+                      <joint name="right_vertical_node6_slide" ref="-1.6132766629683946" class="rope_node"/>
                       <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                       <body name="right_vertical_node7" gravcomp="1">
-                        <joint name="right_vertical_node7_slide" class="rope_node"/>
+                        <joint name="right_vertical_node7_slide" ref="-1.8213130146656034" class="rope_node"/>
                         <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                         <body name="right_vertical_node8" gravcomp="1">
-                          <joint name="right_vertical_node8_slide" class="rope_node"/>
+                          <joint name="right_vertical_node8_slide" ref="-2.0219165471278986" class="rope_node"/>
                           <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                           <body name="right_vertical_node9" gravcomp="1">
-                            <joint name="right_vertical_node9_slide" class="rope_node"/>
+                            <joint name="right_vertical_node9_slide" ref="-2.2150872603552796" class="rope_node"/>
                             <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                             <body name="right_vertical_node10" gravcomp="1">
-                              <joint name="right_vertical_node10_slide" class="rope_node"/>
+                              <joint name="right_vertical_node10_slide" ref="-2.4008251543477472" class="rope_node"/>
                               <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                               <body name="right_vertical_node11" gravcomp="1">
-                                <joint name="right_vertical_node11_slide" class="rope_node"/>
+                                <joint name="right_vertical_node11_slide" ref="-2.5791302291053007" class="rope_node"/>
                                 <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                 <body name="right_vertical_node12" gravcomp="1">
-                                  <joint name="right_vertical_node12_slide" class="rope_node"/>
+                                  <joint name="right_vertical_node12_slide" ref="-2.7500024846279407" class="rope_node"/>
                                   <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                   <body name="right_vertical_node13" gravcomp="1">
-                                    <joint name="right_vertical_node13_slide" class="rope_node"/>
+                                    <joint name="right_vertical_node13_slide" ref="-2.9134419209156666" class="rope_node"/>
                                     <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                     <body name="right_vertical_node14" gravcomp="1">
-                                      <joint name="right_vertical_node14_slide" class="rope_node"/>
+                                      <joint name="right_vertical_node14_slide" ref="-3.0694485379684791" class="rope_node"/>
                                       <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                       <body name="right_vertical_node15" gravcomp="1">
-                                        <joint name="right_vertical_node15_slide" class="rope_node"/>
+                                        <joint name="right_vertical_node15_slide" ref="-3.2180223357863773" class="rope_node"/>
                                         <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
                                       </body>
                                     </body>
@@ -175,16 +177,20 @@
       </body>
     </body>
     <body name="right_rotor" pos="0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="right_rotor_hinge" ref="0" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>
     <body name="skip" pos="0 0 0">
-      <joint name="skip_slide" type="slide" axis="0 0 1" damping="2000" frictionloss="0"/>
-      <joint name="skip_roll" type="hinge" axis="0 -1 0" stiffness="36000000" damping="300000"/>
+      <site name="right_rope_skip_site" pos="0.29999999999999999 0 0" size="0.0089999999999999993" rgba="1 0.5 0.05 1"/>
+      <site name="left_rope_skip_site" pos="-0.29999999999999999 0 0" size="0.0089999999999999993" rgba="0.12 0.47 0.71 1"/>
+      <joint name="skip_slide" ref="-3.360389564369362" type="slide" axis="0 0 1" damping="2000" frictionloss="0"/>
+      <joint name="skip_roll" ref="-2.2984161521121456e-20" type="hinge" axis="0 -1 0" stiffness="36000000" damping="300000"/>
       <inertial pos="0 0 0" mass="25000" diaginertia="480000 480000 480000"/>
       <geom name="skip_body" type="box" material="skip" pos="0 0 -0.54000000000000004" size="0.54000000000000004 0.29999999999999999 0.54000000000000004"/>
     </body>
+    <site name="left_rope_drum_site" pos="-0.29999999999999999 58.369699520716978 1449.5005399521015" size="0.0089999999999999993" rgba="0.12 0.47 0.71 1"/>
+    <site name="right_rope_drum_site" pos="0.29999999999999999 58.370172868689508 1449.5010702081049" size="0.0089999999999999993" rgba="1 0.5 0.05 1"/>
   </worldbody>
   <tendon>
     <fixed name="left_vertical_segment0" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_sheave_hinge" coef="2.8500000000000001"/><joint joint="left_carriage_slide" coef="1"/><joint joint="left_vertical_node1_slide" coef="-1"/></fixed>
@@ -257,24 +263,26 @@
     <fixed name="right_catenary_segment0_mass" armature="562.5"><joint joint="drum_hinge" coef="1.7753549999999998"/><joint joint="right_sheave_hinge" coef="1.425"/><joint joint="right_carriage_slide" coef="-0.35355339059327373"/></fixed>
     <fixed name="left_tension_link" stiffness="100000000" damping="22000" springlength="0"><joint joint="left_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="0.29999999999999999"/></fixed>
     <fixed name="left_ema_link" stiffness="200000000" damping="220000" springlength="0"><joint joint="left_rotor_hinge" coef="6.3661977236758148e-05"/><joint joint="left_carriage_slide" coef="-1"/></fixed>
-    <fixed name="left_static_weight" ><joint joint="drum_hinge" coef="6925.878902309656"/><joint joint="left_sheave_hinge" coef="5560.2126398824003"/><joint joint="left_carriage_slide" coef="-2759.0625"/><joint joint="left_rope_end_slide" coef="-4905"/></fixed>
+    <fixed name="left_static_weight" ><joint joint="drum_hinge" coef="6925.8789023096551"/><joint joint="left_sheave_hinge" coef="5560.2126398823993"/><joint joint="left_carriage_slide" coef="-2759.0625"/><joint joint="left_rope_end_slide" coef="-4905"/></fixed>
     <fixed name="left_vertical_rope_weight" ><joint joint="left_sheave_hinge" coef="-1.425"/><joint joint="left_carriage_slide" coef="-0.5"/><joint joint="left_vertical_node1_slide" coef="-1"/><joint joint="left_vertical_node2_slide" coef="-1"/><joint joint="left_vertical_node3_slide" coef="-1"/><joint joint="left_vertical_node4_slide" coef="-1"/><joint joint="left_vertical_node5_slide" coef="-1"/><joint joint="left_vertical_node6_slide" coef="-1"/><joint joint="left_vertical_node7_slide" coef="-1"/><joint joint="left_vertical_node8_slide" coef="-1"/><joint joint="left_vertical_node9_slide" coef="-1"/><joint joint="left_vertical_node10_slide" coef="-1"/><joint joint="left_vertical_node11_slide" coef="-1"/><joint joint="left_vertical_node12_slide" coef="-1"/><joint joint="left_vertical_node13_slide" coef="-1"/><joint joint="left_vertical_node14_slide" coef="-1"/><joint joint="left_vertical_node15_slide" coef="-1"/><joint joint="left_rope_end_slide" coef="-0.5"/></fixed>
     <fixed name="right_tension_link" stiffness="100000000" damping="22000" springlength="0"><joint joint="right_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="-0.29999999999999999"/></fixed>
     <fixed name="right_ema_link" stiffness="200000000" damping="220000" springlength="0"><joint joint="right_rotor_hinge" coef="6.3661977236758148e-05"/><joint joint="right_carriage_slide" coef="-1"/></fixed>
-    <fixed name="right_static_weight" ><joint joint="drum_hinge" coef="6927.2640780901174"/><joint joint="right_sheave_hinge" coef="5560.2126398824003"/><joint joint="right_carriage_slide" coef="-2759.0625"/><joint joint="right_rope_end_slide" coef="-4905"/></fixed>
+    <fixed name="right_static_weight" ><joint joint="drum_hinge" coef="6927.2640780901165"/><joint joint="right_sheave_hinge" coef="5560.2126398823993"/><joint joint="right_carriage_slide" coef="-2759.0625"/><joint joint="right_rope_end_slide" coef="-4905"/></fixed>
     <fixed name="right_vertical_rope_weight" ><joint joint="right_sheave_hinge" coef="-1.425"/><joint joint="right_carriage_slide" coef="-0.5"/><joint joint="right_vertical_node1_slide" coef="-1"/><joint joint="right_vertical_node2_slide" coef="-1"/><joint joint="right_vertical_node3_slide" coef="-1"/><joint joint="right_vertical_node4_slide" coef="-1"/><joint joint="right_vertical_node5_slide" coef="-1"/><joint joint="right_vertical_node6_slide" coef="-1"/><joint joint="right_vertical_node7_slide" coef="-1"/><joint joint="right_vertical_node8_slide" coef="-1"/><joint joint="right_vertical_node9_slide" coef="-1"/><joint joint="right_vertical_node10_slide" coef="-1"/><joint joint="right_vertical_node11_slide" coef="-1"/><joint joint="right_vertical_node12_slide" coef="-1"/><joint joint="right_vertical_node13_slide" coef="-1"/><joint joint="right_vertical_node14_slide" coef="-1"/><joint joint="right_vertical_node15_slide" coef="-1"/><joint joint="right_rope_end_slide" coef="-0.5"/></fixed>
+    <spatial name="left_rope_display" width="0.0089999999999999993" rgba="0.12 0.47 0.71 1"><site site="left_rope_drum_site"/><geom geom="left_sheave_wheel" sidesite="left_rope_sheave_side"/><site site="left_rope_skip_site"/></spatial>
+    <spatial name="right_rope_display" width="0.0089999999999999993" rgba="1 0.5 0.05 1"><site site="right_rope_drum_site"/><geom geom="right_sheave_wheel" sidesite="right_rope_sheave_side"/><site site="right_rope_skip_site"/></spatial>
   </tendon>
   <actuator>
-    <general name="drum_servo" joint="drum_hinge" gainprm="157913670.41742972" biastype="affine" biasprm="1661499.3677142637 -157913670.41742972 -17592918.86010284"/>
-    <general name="left_ema_motor" joint="left_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
-    <general name="right_ema_motor" joint="right_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
-    <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
-    <motor name="right_resistance_fault" joint="right_rotor_hinge" gear="1"/>
-    <general name="left_static_weight" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
-    <general name="right_static_weight" tendon="right_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
-    <general name="left_vertical_rope_weight" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
-    <general name="right_vertical_rope_weight" tendon="right_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
-    <general name="skip_load_offset" joint="skip_roll" gainprm="0" biastype="affine" biasprm="-0 0 0"/>
+    <general name="drum_servo" group="3" joint="drum_hinge" gainprm="157913670.41742972" biastype="affine" biasprm="1661499.3677142637 -157913670.41742972 -17592918.86010284"/>
+    <general name="left_ema_motor" biastype="affine" biasprm="6.9257592477028647 0 0" joint="left_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-86.925759247702871 73.074240752297129"/>
+    <general name="right_ema_motor" biastype="affine" biasprm="6.9257592477028647 0 0" joint="right_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-86.925759247702871 73.074240752297129"/>
+    <motor name="left_resistance_fault" group="3" joint="left_rotor_hinge" gear="1"/>
+    <motor name="right_resistance_fault" group="3" joint="right_rotor_hinge" gear="1"/>
+    <general name="left_static_weight" group="3" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
+    <general name="right_static_weight" group="3" tendon="right_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
+    <general name="left_vertical_rope_weight" group="3" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
+    <general name="right_vertical_rope_weight" group="3" tendon="right_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
+    <general name="skip_load_offset" group="3" joint="skip_roll" gainprm="0" biastype="affine" biasprm="-0 0 0"/>
   </actuator>
   <sensor>
     <tendonpos name="left_tension_sensor_stretch" tendon="left_tension_link"/>
@@ -295,6 +303,6 @@
     <jointvel name="right_carriage_velocity" joint="right_carriage_slide"/>
   </sensor>
   <keyframe>
-    <key name="static" qpos="0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -3.360389564369362 1.6936366244008994e-19" act="6.9257592477028647 6.9257592477028647" ctrl="0 6.9257592477028647 6.9257592477028647 0 0 0 0 0 0 0"/>
+    <key name="static" qpos="0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864349 -0.70680306383042124 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864349 -0.70680306383042124 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -3.360389564369362 -2.2984161521121456e-20" act="0 0" ctrl="0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

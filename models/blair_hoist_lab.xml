@@ -14,57 +14,63 @@
     <geom name="left_guide_rail" type="box" material="rail" pos="-0.22000000000000003 0 1.25" size="0.0060000000000000001 0.0060000000000000001 1.25"/>
     <geom name="right_guide_rail" type="box" material="rail" pos="0.22000000000000003 0 1.25" size="0.0060000000000000001 0.0060000000000000001 1.25"/>
     <body name="drum" pos="0 1.0906601717798214 1.4393398282201788">
-      <joint name="drum_hinge" type="hinge" axis="1 0 0"/>
+      <joint name="drum_hinge" ref="0" type="hinge" axis="1 0 0"/>
       <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
       <geom name="drum_shell" type="cylinder" material="steel" euler="0 1.5708 0" size="0.10000000000000001 0.18000000000000002"/>
       <geom name="drum_marker" type="box" rgba="0.8 0.1 0.1 1" pos="0 0 0.10000000000000001" size="0.18400000000000002 0.005000000000000001 0.005000000000000001"/>
     </body>
     <body name="left_carriage" pos="-0.10000000000000001 0.029999999999999999 2.5">
-      <joint name="left_carriage_slide" type="slide" axis="0 0 1"/>
+      <site name="left_rope_sheave_side" pos="0 -0.014999999999999999 0.044999999999999998" size="0.0030000000000000001" group="3"/>
+      <joint name="left_carriage_slide" ref="-2.924354984046877e-05" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="1" diaginertia="1e-3 1e-3 1e-3"/>
       <geom name="left_carriage_block" type="box" material="rail" pos="0 0 -0.048000000000000001" size="0.040000000000000008 0.035999999999999997 0.012"/>
       <body name="left_sheave">
-        <joint name="left_sheave_hinge" type="hinge" axis="1 0 0"/>
+        <joint name="left_sheave_hinge" ref="-0.0012577368263697324" type="hinge" axis="1 0 0"/>
         <inertial pos="0 0 0" mass="1" diaginertia="0.0050000000000000001 0.0050000000000000001 0.0050000000000000001"/>
         <geom name="left_sheave_wheel" type="cylinder" material="steel" euler="0 1.5708 0" size="0.029999999999999999 0.020000000000000004"/>
         <geom name="left_sheave_spoke" type="box" rgba="0.8 0.1 0.1 1" size="0.022000000000000002 0.027 0.0023999999999999998"/>
         <body name="left_rope_end">
-          <joint name="left_rope_end_slide" type="slide" axis="0 0 1" armature="0.5"/>
+          <joint name="left_rope_end_slide" ref="-9.5363342143823217e-05" type="slide" axis="0 0 1" armature="0.5"/>
           <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
         </body>
       </body>
     </body>
     <body name="left_rotor" pos="-0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00020000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="left_rotor_hinge" ref="0" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00020000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>
     <body name="right_carriage" pos="0.10000000000000001 0.029999999999999999 2.5">
-      <joint name="right_carriage_slide" type="slide" axis="0 0 1"/>
+      <site name="right_rope_sheave_side" pos="0 -0.014999999999999999 0.044999999999999998" size="0.0030000000000000001" group="3"/>
+      <joint name="right_carriage_slide" ref="-2.924354984046877e-05" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="1" diaginertia="1e-3 1e-3 1e-3"/>
       <geom name="right_carriage_block" type="box" material="rail" pos="0 0 -0.048000000000000001" size="0.040000000000000008 0.035999999999999997 0.012"/>
       <body name="right_sheave">
-        <joint name="right_sheave_hinge" type="hinge" axis="1 0 0"/>
+        <joint name="right_sheave_hinge" ref="-0.0012577368263697324" type="hinge" axis="1 0 0"/>
         <inertial pos="0 0 0" mass="1" diaginertia="0.0050000000000000001 0.0050000000000000001 0.0050000000000000001"/>
         <geom name="right_sheave_wheel" type="cylinder" material="steel" euler="0 1.5708 0" size="0.029999999999999999 0.020000000000000004"/>
         <geom name="right_sheave_spoke" type="box" rgba="0.8 0.1 0.1 1" size="0.022000000000000002 0.027 0.0023999999999999998"/>
         <body name="right_rope_end">
-          <joint name="right_rope_end_slide" type="slide" axis="0 0 1" armature="0.5"/>
+          <joint name="right_rope_end_slide" ref="-9.5363342143823217e-05" type="slide" axis="0 0 1" armature="0.5"/>
           <inertial pos="0 0 0" mass="1.0000000000000001e-09" diaginertia="1.0000000000000001e-09 1.0000000000000001e-09 1.0000000000000001e-09"/>
         </body>
       </body>
     </body>
     <body name="right_rotor" pos="0.10000000000000001 0.029999999999999999 2.395">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00020000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="right_rotor_hinge" ref="0" type="hinge" axis="0 0 1" damping="0.001" frictionloss="0.10000000000000001" solreffriction="0.00020000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="4.0000000000000003e-05 4.0000000000000003e-05 4.0000000000000003e-05"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="0.017999999999999999 0.017999999999999999"/>
     </body>
     <body name="skip" pos="0 0 0">
-      <joint name="skip_slide" type="slide" axis="0 0 1" damping="2" frictionloss="0"/>
-      <joint name="skip_roll" type="hinge" axis="0 -1 0" stiffness="500" damping="1"/>
+      <site name="right_rope_skip_site" pos="0.10000000000000001 0 0" size="0.0030000000000000001" rgba="1 0.5 0.05 1"/>
+      <site name="left_rope_skip_site" pos="-0.10000000000000001 0 0" size="0.0030000000000000001" rgba="0.12 0.47 0.71 1"/>
+      <joint name="skip_slide" ref="-0.00011311944214382322" type="slide" axis="0 0 1" damping="2" frictionloss="0"/>
+      <joint name="skip_roll" ref="-7.3070055390921972e-22" type="hinge" axis="0 -1 0" stiffness="500" damping="1"/>
       <inertial pos="0 0 0" mass="3.6200000000000001" diaginertia="0.039 0.039 0.039"/>
       <geom name="skip_body" type="box" material="skip" pos="0 0 -0.18000000000000002" size="0.18000000000000002 0.10000000000000001 0.18000000000000002"/>
     </body>
+    <site name="left_rope_drum_site" pos="-0.10000000000000001 1.1579939802154178 1.5132732999468494" size="0.0030000000000000001" rgba="0.12 0.47 0.71 1"/>
+    <site name="right_rope_drum_site" pos="0.10000000000000001 1.15800022011795 1.5132811427190334" size="0.0030000000000000001" rgba="1 0.5 0.05 1"/>
   </worldbody>
   <tendon>
     <fixed name="left_vertical_segment0" stiffness="800000" damping="16" springlength="0" armature="0.00083333333333333339"><joint joint="left_sheave_hinge" coef="0.029999999999999999"/><joint joint="left_carriage_slide" coef="1"/><joint joint="left_rope_end_slide" coef="-1"/></fixed>
@@ -83,18 +89,20 @@
     <fixed name="right_ema_link" stiffness="2000000" damping="200" springlength="0"><joint joint="right_rotor_hinge" coef="7.9577471545947689e-05"/><joint joint="right_carriage_slide" coef="-1"/></fixed>
     <fixed name="right_static_weight" ><joint joint="drum_hinge" coef="0.0020812233585577127"/><joint joint="right_sheave_hinge" coef="0.00062430457710960284"/><joint joint="right_carriage_slide" coef="-0.029430000000000005"/><joint joint="right_rope_end_slide" coef="-4.9050000000000002"/></fixed>
     <fixed name="right_vertical_rope_weight" ><joint joint="right_sheave_hinge" coef="-0.014999999999999999"/><joint joint="right_carriage_slide" coef="-0.5"/><joint joint="right_rope_end_slide" coef="-0.5"/></fixed>
+    <spatial name="left_rope_display" width="0.0030000000000000001" rgba="0.12 0.47 0.71 1"><site site="left_rope_drum_site"/><geom geom="left_sheave_wheel" sidesite="left_rope_sheave_side"/><site site="left_rope_skip_site"/></spatial>
+    <spatial name="right_rope_display" width="0.0030000000000000001" rgba="1 0.5 0.05 1"><site site="right_rope_drum_site"/><geom geom="right_sheave_wheel" sidesite="right_rope_sheave_side"/><site site="right_rope_skip_site"/></spatial>
   </tendon>
   <actuator>
-    <general name="drum_servo" joint="drum_hinge" gainprm="15791.367041742973" biastype="affine" biasprm="4.5437431167309112 -15791.367041742973 -175.92918860102841"/>
-    <general name="left_ema_motor" joint="left_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
-    <general name="right_ema_motor" joint="right_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
-    <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
-    <motor name="right_resistance_fault" joint="right_rotor_hinge" gear="1"/>
-    <general name="left_static_weight" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
-    <general name="right_static_weight" tendon="right_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
-    <general name="left_vertical_rope_weight" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="0.098100000000000007 0 0"/>
-    <general name="right_vertical_rope_weight" tendon="right_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="0.098100000000000007 0 0"/>
-    <general name="skip_load_offset" joint="skip_roll" gainprm="0" biastype="affine" biasprm="-0 0 0"/>
+    <general name="drum_servo" group="3" joint="drum_hinge" gainprm="15791.367041742973" biastype="affine" biasprm="4.5437431167309104 -15791.367041742973 -175.92918860102841"/>
+    <general name="left_ema_motor" biastype="affine" biasprm="0.0024240914118045902 0 0" joint="left_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3.0024240914118048 2.9975759085881952"/>
+    <general name="right_ema_motor" biastype="affine" biasprm="0.0024240914118045902 0 0" joint="right_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3.0024240914118048 2.9975759085881952"/>
+    <motor name="left_resistance_fault" group="3" joint="left_rotor_hinge" gear="1"/>
+    <motor name="right_resistance_fault" group="3" joint="right_rotor_hinge" gear="1"/>
+    <general name="left_static_weight" group="3" tendon="left_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
+    <general name="right_static_weight" group="3" tendon="right_static_weight" gainprm="0" biastype="affine" biasprm="1 0 0"/>
+    <general name="left_vertical_rope_weight" group="3" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="0.098100000000000007 0 0"/>
+    <general name="right_vertical_rope_weight" group="3" tendon="right_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="0.098100000000000007 0 0"/>
+    <general name="skip_load_offset" group="3" joint="skip_roll" gainprm="0" biastype="affine" biasprm="-0 0 0"/>
   </actuator>
   <sensor>
     <tendonpos name="left_tension_sensor_stretch" tendon="left_tension_link"/>
@@ -115,6 +123,6 @@
     <jointvel name="right_carriage_velocity" joint="right_carriage_slide"/>
   </sensor>
   <keyframe>
-    <key name="static" qpos="0 -2.9243549840468777e-05 -0.0012577368263697328 -9.5363342143823244e-05 0 -2.924354984046877e-05 -0.0012577368263697324 -9.536334214382323e-05 0 -0.00011311944214382325 6.2319704695365898e-20" act="0.002424091411804591 0.0024240914118045902" ctrl="0 0.002424091411804591 0.0024240914118045902 0 0 0 0 0 0 0"/>
+    <key name="static" qpos="0 -2.924354984046877e-05 -0.0012577368263697324 -9.5363342143823217e-05 0 -2.924354984046877e-05 -0.0012577368263697324 -9.5363342143823217e-05 0 -0.00011311944214382322 -7.3070055390921972e-22" act="0 0" ctrl="0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

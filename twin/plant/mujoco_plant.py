@@ -18,6 +18,7 @@ from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
 from twin.plant import dispatch, rope
 from twin.plant.base import Equilibrium
+from twin.plant.export import viewer_xml
 from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
 from twin.plant.params import PlantParams
@@ -281,16 +282,16 @@ class MujocoPlant:
             d.ctrl[self.motor] = eq.current_a
         self.forward()
 
-    def standalone_xml(self, eq: Equilibrium) -> str:
-        """MJCF of the compiled plant with the equilibrium as keyframe ``static`` (rotors held
-        by current) and the drum servo's holding torque: it steps in plain MuJoCo."""
-        ctrl = np.zeros(self.model.nu)
-        act = np.zeros(self.model.na)
-        if self.has_rotors:
-            ctrl[self.motor] = eq.current_a
-            act[self.motor_act] = eq.current_a
-        key = Keyframe("static", tuple(eq.qpos), tuple(act), tuple(ctrl), eq.drum_torque_n_m)
-        return build_xml(self.p, self.dt, self.opts, key)
+    def standalone_xml(self, eq: Equilibrium, display_ropes: bool = True) -> str:
+        """MJCF of the compiled plant whose default state (``qpos0``, zero controls; also
+        keyframe ``static``) is the static equilibrium ``eq``, rotors held by their holding
+        current as a motor bias and the drum by its servo: it opens at rest in MuJoCo's
+        viewer and steps in plain MuJoCo (``twin.plant.export``). ``display_ropes``: the
+        ropes drawn as force-free spatial tendons (not in the twin's run-time model)."""
+        key = Keyframe("static", tuple(eq.qpos), tuple(np.zeros(self.model.na)),
+                       tuple(np.zeros(self.model.nu)), eq.drum_torque_n_m)
+        return viewer_xml(build_xml(self.p, self.dt, self.opts, key), self.p, eq.qpos,
+                          eq.current_a if self.has_rotors else None, display_ropes)
 
     # ---------------------------------------------------------------- accessors
     def tension(self) -> np.ndarray:

@@ -48,7 +48,9 @@ def closed_loop(controller: str = "pid", preset: str = "lab", duration_s: float 
         r = run(p, make_controller(controller, p), [], duration_s)
         walls.append(r.wall_s)
     plant = MujocoPlant.from_params(p)
-    xml = plant.standalone_xml(plant.solve_equilibrium())
+    # without the display-only rope tendons (~12 % of a bare lab step), which the twin's
+    # run-time model does not have either
+    xml = plant.standalone_xml(plant.solve_equilibrium(), display_ropes=False)
     nsteps = int(round(duration_s / plant.dt))
     bare = bare_step_seconds(xml, nsteps, repeats)
     wall = min(walls)
