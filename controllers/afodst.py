@@ -20,7 +20,7 @@ class AfodstGains:
     observer: ObserverGains = field(default_factory=ObserverGains)
     dsc: DscGains = field(default_factory=DscGains)
     indicator_ref: float = 50.0     # rad/s: indicator value that counts as a 'medium' fault
-    #                                 (calibrated with the dead band: twin/tuning.py)
+    #                                 (calibrated with the dead band: twin/gains/tuning.py)
     lmi_w: tuple[tuple[float, float], tuple[float, float]] | None = None   # solved W of eq. 15
     share_weighted_compensation: bool = True   # False: the paper's full -f_hat (see step)
 
@@ -71,7 +71,7 @@ class AfodstControl:
         # by the EMA's allocation share, min(1, 2 share): full (as the paper) while mu = 0.5,
         # fading on an EMA the allocation has written off. Measured cost: where an EMA must
         # hold a load torque well above its friction (deep shaft, 13 N m against 2 N m) the
-        # fading also starves a merely weakened EMA (README, "Deep shaft at scale").
+        # fading also starves a merely weakened EMA (docs/deep_shaft.md).
         if self.g.share_weighted_compensation:
             w1, w2 = min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
         else:

@@ -2,7 +2,7 @@
 
 Inputs: each fault indicator's excess over the healthier EMA's, normalized by
 ``indicator_ref`` (the indicator level that counts as a 'medium' fault; calibrated with the
-observer's friction dead band on a no-fault run, twin/tuning.py). Model error that both EMAs
+observer's friction dead band on a no-fault run, twin/gains/tuning.py). Model error that both EMAs
 share (the unmodelled carriage, friction beyond the dead band) raises both indicators alike;
 only a difference says which EMA to trust less. Three Gaussian fuzzy sets
 per input (small, medium, large, centred at 0, 1, 2), product inference, centre-average

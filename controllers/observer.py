@@ -29,7 +29,7 @@ away. On the lab twin |f_hat_2| of a healthy EMA piles up at that bound (0.1 N m
 healthy one in stick until its command exceeds the bound, after which only the dead one's
 residual grows. So a residual inside the bound is no evidence of a fault, and without the band
 stick-slip set both indicators (~560-820 healthy, the dead EMA adding ~50-140) and moved mu
-either way. The band is calibrated on a no-fault run (twin/tuning.py) and needs no friction
+either way. The band is calibrated on a no-fault run (twin/gains/tuning.py) and needs no friction
 model. It applies to the leaky |f_hat| indicator only (``indicator_time_s > 0``), not to the
 paper's signed integral.
 

@@ -1,6 +1,6 @@
-"""The analytic ODE plant (twin/ode.py): its derivation against the paper's eqs (4)-(6), its
-static equilibrium and modes against the MJCF, its two propagators against each other, and
-closed-loop runs against the MuJoCo twin."""
+"""The analytic ODE plant (twin/plant/ode_plant.py): its derivation against the paper's eqs
+(4)-(6), its static equilibrium and modes against the MJCF, its two propagators against each
+other, and closed-loop runs against the MuJoCo twin."""
 
 import dataclasses
 import json
@@ -294,7 +294,7 @@ def test_afodst_closed_loop_with_friction_agrees_with_ode():
     (drivetrain friction on), the MuJoCo twin at its default step against the ODE plant: the
     mean rms over seeds 0-7 within 10 %. MuJoCo's step is first order in dt and this loop
     shows it: ODE / MJCF over these seeds 1.064 at the default 0.1 ms, 1.112 at 0.2 ms and
-    1.035 at 0.05 ms (64 seeds: 1.061, 1.111, 1.032; README, validation), so the test also
+    1.035 at 0.05 ms (64 seeds: 1.061, 1.111, 1.032; docs/validation.md), so the test also
     fails if the default step is coarsened back to 0.2 ms. ~12 s per ODE run: the 16 runs go
     to two worker processes."""
     jobs = [(plant, s) for plant in ("mujoco", "ode") for s in range(8)]

@@ -1,4 +1,4 @@
-"""``hoist-twin validate`` (twin/validate.py): the MJCF-vs-ODE cases pass at their stated
+"""``hoist-twin validate`` (twin/studies/validate.py): the MJCF-vs-ODE cases pass at their stated
 tolerances, in CONTRACT's format."""
 
 import json

@@ -1,5 +1,6 @@
-"""How much say AFODST's tension loop has over its speed references (README, "Deep shaft at
-scale"): `python docs/deep_shaft/afodst_authority.py lab 12` or `... deep-shaft 30`.
+"""How much say AFODST's tension loop has over its speed references (CHANGELOG.md, "Deep
+shaft"; docs/deep_shaft.md): `python docs/deep_shaft/afodst_authority.py lab 12` or
+`... deep-shaft 30`.
 
 Runs the no-fault rollout (seed 0, stored gains, scaled on the deep shaft) and compares, per
 EMA and sample, the speed command of the step-1 tension term |mu 2 alpha_1 sigma_1 E1| /

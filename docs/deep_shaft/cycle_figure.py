@@ -1,8 +1,8 @@
 """The deep-shaft hoisting cycle of `scenarios/deep_shaft_cycle.toml` (right EMA at 40 % torque
 from 40 s to 55 s) for each controller, as one figure: `python docs/deep_shaft/cycle_figure.py
 [OUT.png]` (default docs/deep_shaft/cycle.png; ~30 s of wall time per controller). Prints the
-README's table rows: tension-loop scale, max abs dF, rms, max dF/F_avg, in band, wall time of
-the stepping."""
+table rows of docs/deep_shaft.md: tension-loop scale, max abs dF, rms, max dF/F_avg, in band,
+wall time of the stepping."""
 
 import sys
 

@@ -1,8 +1,9 @@
-"""Diagnostics behind the README's findings (measurements, not designs; stored gains throughout):
+"""Diagnostics behind the findings in docs/table2.md, docs/validation.md and
+docs/deep_shaft.md (measurements, not designs; stored gains throughout):
 `python docs/diagnostics/diagnostics.py NAME`, NAME one of
 
 * ``feedforward``: AFODST with its step-1 carriage-velocity feedforward as the paper has it,
-  removed, or low-passed; conditions 1 and 4, seeds 0-3 (README, Table 2);
+  removed, or low-passed; conditions 1 and 4, seeds 0-3 (docs/table2.md);
 * ``speed-integral``: AFODST's speed-loop RBF term without leak and learning 100-10 000x faster
   (integral-like action); condition 1, seeds 0-2 (an earlier finding, with the gains tuned
   at 0.2 ms before these: no help);
@@ -16,16 +17,16 @@
   AFODST and AFODST without its carriage-velocity feedforward (the same hunt; the ODE
   runs take ~12 s each: ~8 min on two workers);
 * ``allocation-held``: AFODST with its fault indicator's dead band disabled (so mu stays at 0.5
-  and the dead EMA is also fully compensated), conditions 3 and 4, seeds 0-4 (README,
+  and the dead EMA is also fully compensated), conditions 3 and 4, seeds 0-4 (docs/table2.md,
   Table 2). Columns: rms, max ratio;
 * ``timestep``: AFODST on condition 2 with friction, the MuJoCo plant at dt 0.2 / 0.1 / 0.05 ms
   against the ODE plant, 64 seeds each, paired by seed: the ratio of the mean rms (ODE over
-  MJCF) with a 95 % bootstrap interval (README, validation; sets ACCURACY_OMEGA_DT in
-  twin/plant.py; the ODE runs take ~12 s each: ~9 min on two workers);
+  MJCF) with a 95 % bootstrap interval (docs/validation.md; sets ACCURACY_OMEGA_DT in
+  twin/plant/mujoco_plant.py; the ODE runs take ~12 s each: ~9 min on two workers);
 * ``deep-allocation``: AFODST on the deep-shaft cycle (scenarios/deep_shaft_cycle.toml) with the
   stored gains, with the fault indicator calibrated on the deep shaft's own no-fault cycle, and
   with that plus the paper's full fault compensation; and the lab's condition 4 with full
-  compensation, seeds 0-4 (README, deep shaft). Columns: rms, max ratio, max mu.
+  compensation, seeds 0-4 (docs/deep_shaft.md). Columns: rms, max ratio, max mu.
 
 Each runs its rollouts on two worker processes and prints one line per variant."""
 

@@ -1,4 +1,4 @@
-"""Table 2 over seeds 0-4 (the README's second table): `python docs/table2/seeds.py [N]`.
+"""Table 2 over seeds 0-4 (the second table of docs/table2.md): `python docs/table2/seeds.py [N]`.
 
 Per condition and controller: mean rms of dF (sd), mean / worst max ratio, runs in the 10 %
 band, and AFODST's allocation mu range over the runs (min-max of the telemetry)."""

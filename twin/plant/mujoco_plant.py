@@ -24,14 +24,10 @@ from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
 from twin.plant.params import PlantParams
 from twin.plant.profile import DrumSchedule
 
-# Default dt: omega_max dt <= 0.25, the highest mode sampled >= 25 times per period. Set by the
-# closed loop, not the modes (0.5 keeps those within ~1 %): MuJoCo's step is first order in dt
-# (backward-Euler damping, the half-step velocity), and AFODST's friction closed loop amplifies
-# it. Its condition-2 rms on the lab, 64 seeds paired with the ODE plant (converged in its
-# friction regularization), ODE / MJCF at omega dt 0.47 (0.2 ms) / 0.23 / 0.12: 1.111 / 1.061
-# / 1.032 with the stored gains, 1.120 / 1.078 / 1.051 with the previous ones (README,
-# validation; docs/diagnostics/diagnostics.py timestep). PID moved 0.2 %, AFSMC 1.7 % between
-# 0.2 and 0.05 ms (previous gains).
+# Default dt: omega_max dt <= 0.25 (the highest mode sampled >= 25 times per period). Set by
+# the accuracy of the friction closed loop, not by the modes (0.5 keeps those within ~1 %):
+# MuJoCo's step is first order in dt, and at 0.25 AFODST's condition-2 rms is within 6 % of
+# the ODE's (docs/validation.md; the measurements at other steps: CHANGELOG.md).
 ACCURACY_OMEGA_DT = 0.25
 STABILITY_OMEGA_DT = 1.9    # semi-implicit Euler is stable for omega dt < 2; keep a 5 % margin
 SENSORS_PER_SIDE = 8        # order as written by mjcf.build_xml

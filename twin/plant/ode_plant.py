@@ -1,93 +1,45 @@
-"""The analytic plant: SPEC Sec. 2-4 as ``M(l) q'' + C(l) q' + K(l) q = F(t)``, integrated
-between controller samples. The independent reference for the MuJoCo twin
-(``twin.studies.validate``).
+"""The analytic plant: SPEC Sec. 2-4 (``docs/equations.md``) as
+``M(l) q'' + C(l) q' + K(l) q = F(t)``, integrated between controller samples. The
+independent reference for the MuJoCo twin (``twin.studies.validate``).
 
-Built from the same :class:`~twin.plant.params.PlantParams` as the MJCF, never from the MJCF itself.
+Built from the same :class:`~twin.plant.params.PlantParams` as the MJCF, never from the MJCF
+itself: M, C and K are the Hessians of the kinetic energy, dissipation and potential energy
+quadratic forms, accumulated term by term in code (:class:`QuadraticForm`; nothing is typed in
+expanded form); gravity is a constant generalized force. It keeps the drum-to-catenary cross
+inertia rho l_seg r_wd/6 that the MJCF's tree layout drops (models/README.md). Actuation,
+faults, schedules and the winding disturbance are the MJCF's: the drum's PD servo
+(``drum_servo_gains``), each EMA's 1.5 p psi_f (1 - z_mulf) i_q with the current loop
+i_q' = (clip(i_q*, +-i_max) - i_q)/tau, f_af1 opposing positive rotation, f_af3 in the EMA
+link with the nut re-based, a stuck rotor as the brake (a viscous lock); the vertical rope
+lengths follow ``DrumSchedule.vertical_length`` (stiffness, damping, mass and weight updated
+at the sample instants and held in between; d(M)/dt neglected, as in the MJCF and the paper).
 
-Derivation. The mass, damping and stiffness matrices are the Hessians of SPEC's energy
-quadratic forms, accumulated term by term in code (:class:`QuadraticForm`); nothing is typed
-in expanded form:
+Coulomb friction (``guide_friction_n`` on the skip, ``drivetrain_friction_n_m`` on the
+rotors) is the smooth law ``F tanh(v / v_eps)``: at the skip ``v_eps = 1e-6
+hoist_speed_m_s``; at the rotors ``v_eps = F / (ROTOR_FRICTION_RATE J_hs)``, the same arrest
+rate on every preset, set against the MJCF at a converged step in the regime a friction
+closed loop lives in (validate case f; the measurements behind it are in CHANGELOG.md). A
+braked rotor's friction is left out (:meth:`OdePlant.active_friction`).
 
-* kinetic energy T: drum J_wd, sheaves J_s, carriages m_s, rope ends m_cn, skip m_k and J_k,
-  EMA rotors J_hs, and every rope segment's consistent mass rho l (a^2 + a b + b^2)/6 with a,
-  b the axial material velocities of its ends (toward the drum positive). This keeps the exact
-  drum-to-catenary cross inertia rho l_seg r_wd/6 that the MJCF's tree layout drops
-  (models/README.md);
-* potential energy U: 1/2 (EA/l_seg) e^2 per segment, the EMA link
-  1/2 k_ema (f_af3 z_bc z_gb theta_hs - d_s - offset)^2, the tension links
-  1/2 k_cn (d_cn(i) - p_i)^2 with p_1 = y - (b/2) phi, p_2 = y + (b/2) phi, the guide roll
-  stiffness 1/2 k_g phi^2, and gravity (linear in q, so a constant generalized force): rope
-  weight by consistent load (half of each segment's weight at each end, along the rope; on the
-  incline the material displacement toward the drum lowers the rope by sin(theta_qx) per
-  metre), the catenary's transverse lift by the carriage (mean lift cos^2(theta_qx) d_s / 2),
-  m_s g d_s, m_cn g d_cn, m_k g y and the load-offset moment m_k g e_k phi (Appendix A of the
-  paper, models/README.md);
-* dissipation D: Kelvin-Voigt rope damping tau EA/l_seg on every stretch rate, c_ema, c_cn,
-  guide roll c_g, viscous guide drag on y, B_hs on the rotors plus the brake (a viscous lock,
-  brake_damping_n_m_s_rad, as the MJCF).
+Integration: within one sample interval every input and parameter is held, so without
+Coulomb friction the plant is linear time-invariant there, ``x' = A x + B w``:
 
-Actuation is as in the MJCF: the drum is driven by the same PD servo (``drum_servo_gains``;
-control theta_ref + kv/kp omega_ref, plus the static holding torque), each EMA by 1.5 p psi_f
-(1 - z_mulf) i_q with the current loop i_q' = (clip(i_q*, +-i_max) - i_q)/tau (MuJoCo's
-``filterexact`` actuator with ``ctrlrange``), the resistance fault f_af1 as a torque opposing
-positive rotation, the transmission fault f_af3 in the EMA link with the nut re-based so the
-EMA spring force is continuous, a stuck rotor as the brake. The winding disturbance adds to the
-first catenary segment's stretch. The vertical rope lengths follow
-``DrumSchedule.vertical_length``: stiffness, damping, mass and weight are updated at the sample
-instants and held in between (the d(M)/dt terms are neglected, as in the MJCF and the paper).
-
-Coulomb friction (guide friction ``guide_friction_n`` on the skip, drivetrain friction
-``drivetrain_friction_n_m`` on the rotors when the parameter set has it) is the smooth law ``F
-tanh(v / v_eps)``: an ideal Coulomb law to within the regularization. At the skip ``v_eps =
-1e-6 hoist_speed_m_s``. At the rotors ``v_eps = F / (ROTOR_FRICTION_RATE J_hs)``, so the law
-arrests a rotor at the same rate, 2e6 1/s, on every preset (1.25e-3 rad/s on the lab rig, 2e-5
-rad/s on the deep shaft), and the rotor-speed atol is held at v_eps/10 or below. Below
-breakaway a rotor creeps at v_eps atanh(torque/F), which grows without bound as the torque
-nears F, and that is where a closed loop with friction sits (the controllers hold the current
-at breakaway between slips). So v_eps is set in that regime, by validate case f (a sine current
-peaking 2 % above breakaway on the left EMA, drum at rest), against the MJCF at 12.5 us
-(converged; 1/16 of the former 0.2 ms step): lab NRMSE 5 % with the former v_eps (1e-5 of the
-cruise speed at the nut, 10x larger; the rotor crept on after each slip; 4.4 % against the MJCF
-at its own step), 0.5 % now; deep shaft 28 % with the former rule (v_eps tied to the 18 m/s
-cruise speed, 0.28 rad/s at the rotor), 2.2 % at 1/1000 of it without the atol bound (v_eps
-then far below the rotor-speed atol), 0.12 % now. MuJoCo's ``frictionloss`` is a soft
-constraint, not this law: with its default solref/solimp a light rotor below breakaway creeps
-like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m applied: 1.29
-rad/s). A braked rotor's friction is left out (see :meth:`OdePlant.active_friction`).
-
-Integration. Within one sample interval every input is held (zero-order hold of the controller
-currents, the drum reference and the fault values) and every parameter is held, so the plant
-without Coulomb friction is linear time-invariant there: ``x' = A x + B w``, constant ``w``.
-
-* ``"expm"`` (used by ``"auto"`` whenever no Coulomb term acts): the exact step in increment
+* ``"expm"`` (what ``"auto"`` uses whenever no Coulomb term acts): the exact step in increment
   form ``x(T) = x(0) + Gamma_1 (A x(0) + B w)``, ``Gamma_1 = int_0^T expm(A s) ds`` from
-  scipy.linalg.expm of an augmented matrix (cached while A is unchanged, one (n+1)-square
-  expm per sample while the drum winds). The increment form matters: the braked rotor's
-  eigenvalue -brake/J_hs ~ -2.5e9 1/s makes expm scale and square ~22 times, and applied to
-  the full state its round-off drifted the tensions by 4e-4 N over 12 s; applied to the
-  increment it agrees with Radau at rtol 1e-11 to 2e-8 N. Exact whatever the stiffness.
+  scipy.linalg.expm of an augmented matrix (cached while A is unchanged). The increment form
+  keeps the round-off of the braked rotor's -2.5e9 1/s eigenvalue off the state.
 * ``scipy.integrate.solve_ivp`` (the reference path, and the only one with Coulomb friction)
-  from sample to sample with the Jacobian supplied (constant A, plus the friction terms'
-  derivative). The system is stiff: rope modes up to ~400 Hz on the lab rig (2.3 krad/s at the
-  rope end), the current loop at 1/tau = 2000 1/s, a braked rotor at -2.5e9 1/s and the
-  friction law's F/(v_eps J) ~ 2e6 1/s, so explicit methods would need nanosecond steps;
-  ``"Radau"`` (implicit, L-stable, order 5) or LSODA (stiff BDF when needed) take steps set
-  by accuracy. Tolerances: ``rtol = 1e-8``; ``atol`` per state, 1e-6 of the static tension
-  link stretch (m_k g / 2)/k_cn in each coordinate's own units (divided by the drum or sheave
-  radius, the screw transmission z_bc z_gb or b/2), the same times 1/T_s for the rates and
-  1e-9 i_max for the currents. The absolute tolerance then bounds tension errors near 1e-6 of
-  the static tension (measured: Radau within 3.4e-6 N of the exact solution over 2 s), far
-  below the validation tolerances, and rtol bounds the large coordinates (drum, rotors).
+  from sample to sample, Radau or LSODA (the system is stiff: rope modes to ~2.3 krad/s, the
+  current loop, the brake, the friction law), with the Jacobian supplied; ``rtol = 1e-8``,
+  ``atol`` per state 1e-6 of the static tension-link stretch in each coordinate's own units,
+  times 1/T_s for the rates, 1e-9 i_max for the currents.
 
-Measured wall times of 12 s lab runs (2 cores shared with other work): ``expm`` 1.8-4.6 s;
-Radau on the same (linear) runs 16-28 s, which is why ``auto`` uses expm; with drivetrain
-friction (LSODA) 11-15 s. All single-threaded (:func:`single_threaded_blas`).
-
-The ODE coordinates are ordered and named as the MJCF's ``qpos`` (``drum_hinge``, per side
-carriage, sheave, rope end, vertical then catenary nodes, rotor; ``skip_slide``,
-``skip_roll``), so ``Rollout.frame_qpos`` holds the same quantities for either plant.
-Measurements, records and faults follow ``twin.sim.loop.SampledLoop`` sample by sample; the same
-seed gives the same winding disturbance and sensor noise as the MuJoCo run.
+All single-threaded (:func:`single_threaded_blas`). The ODE coordinates are ordered and named
+as the MJCF's ``qpos`` (``drum_hinge``, per side carriage, sheave, rope end, vertical then
+catenary nodes, rotor; ``skip_slide``, ``skip_roll``), so ``Rollout.frame_qpos`` holds the
+same quantities for either plant; measurements, records and faults follow
+``twin.sim.loop.SampledLoop`` sample by sample, and the same seed gives the same winding
+disturbance and sensor noise as the MuJoCo run.
 """
 
 from __future__ import annotations

@@ -20,12 +20,8 @@ f. (when the preset has drivetrain friction) open-loop stick-slip: a sine curren
    the friction closed loop lives in (currents held at breakaway between slips), compared
    trace by trace.
 Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
-braked rotors carry it no load anyway). The closed loop with friction is checked over seeds
-instead (an ODE run with friction takes ~12 s; tests/test_ode.py, README): AFODST with the
-stored gains on condition 2, lab preset as it is: ODE / MJCF mean rms over 64 seeds 1.061 at
-the default step (per-seed correlation 0.99). That gap is MuJoCo's first-order step error,
-1.111 at 0.2 ms and 1.032 at 0.05 ms, which is what set the default step
-(``twin.plant.mujoco_plant.ACCURACY_OMEGA_DT``).
+braked rotors carry it no load anyway). The closed loop with friction is chaotic run by run
+and is checked over seeds instead (tests/test_ode.py; the results: docs/validation.md).
 """
 
 from __future__ import annotations
