@@ -5,6 +5,7 @@ flag, ``--json -`` prints only JSON on stdout for every command, progress on std
 from __future__ import annotations
 
 import argparse
+import doctest
 import json
 import os
 import subprocess
@@ -14,6 +15,7 @@ from pathlib import Path
 import mujoco
 import pytest
 
+from twin.io import plot
 from twin.io.cli import build_parser, main, version
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -121,3 +123,8 @@ def test_run_plot_bad_path_exits_2_before_the_run(tmp_path, path, capsys):
 def test_validate_bad_cases_exit_2(capsys):
     assert main(["validate", "--cases", "a,z"]) == 2
     assert "--cases" in capsys.readouterr().err
+
+
+def test_plot_docstring_example_runs():
+    result = doctest.testmod(plot)
+    assert result.attempted > 0 and result.failed == 0

@@ -263,14 +263,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     server = view = None
     if target is not None:
         from twin.io.live import LiveView, open_stream
-        server = viewer.Server(target, note).start()
+        server = viewer.Server(target).start()      # where to look: shown even with -q
         view = LiveView(open_stream(target), p)
     bar, progress = _sim_bar(args, sc.duration, p.control_period_s, "run")
     try:
         with bar:
             r = simulate(p, controller, faults=sc.fault_list(), duration_s=sc.duration,
                          seed=sc.seed, plant=sc.plant, meta=meta,
-                         on_chunk=_chain(progress, view))
+                         on_chunk=_chain(None if args.quiet else progress, view))
     except SimulationDiverged as e:
         if view is not None:
             view.fail(e.rollout, str(e))
@@ -317,8 +317,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _chain(*hooks: Any):
-    """One on_chunk hook calling each of ``hooks`` (None entries skipped) in order."""
+    """One on_chunk hook calling each of ``hooks`` (None entries skipped) in order; None if
+    there are none (the loop then runs in one piece)."""
     live = [h for h in hooks if h is not None]
+    if not live:
+        return None
 
     def on_chunk(r, k0: int, k1: int) -> None:
         for h in live:
@@ -409,7 +412,7 @@ def cmd_table2(args: argparse.Namespace) -> int:
     workers = 2
     if target is not None:
         live = _table2_live(target, args.seed)
-        server = viewer.Server(target, note).start()
+        server = viewer.Server(target).start()
         if target.kind == "stdout":
             workers = 0        # one process writes the stream, run after run
     try:

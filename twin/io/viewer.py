@@ -29,6 +29,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -187,11 +188,11 @@ class Server:
 
     A spawned viewer is its own session and outlives this process (close its window to end
     it). A web server is this process's child: :meth:`wait_and_stop` keeps it serving until
-    Ctrl-C, then stops it."""
+    Ctrl-C, then stops it. ``note(text)`` tells the user where to look (default: stderr)."""
 
-    def __init__(self, target: Target, note=print):
+    def __init__(self, target: Target, note=None):
         self.target = target
-        self.note = note
+        self.note = note or (lambda text: print(text, file=sys.stderr))
         self.process: subprocess.Popen | None = None
         self._log: tempfile._TemporaryFileWrapper | None = None
 
