@@ -18,19 +18,16 @@ from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
 from twin.plant import dispatch, rope
 from twin.plant.base import Equilibrium
+from twin.plant.export import viewer_xml
 from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
 from twin.plant.params import PlantParams
 from twin.plant.profile import DrumSchedule
 
-# Default dt: omega_max dt <= 0.25, the highest mode sampled >= 25 times per period. Set by the
-# closed loop, not the modes (0.5 keeps those within ~1 %): MuJoCo's step is first order in dt
-# (backward-Euler damping, the half-step velocity), and AFODST's friction closed loop amplifies
-# it. Its condition-2 rms on the lab, 64 seeds paired with the ODE plant (converged in its
-# friction regularization), ODE / MJCF at omega dt 0.47 (0.2 ms) / 0.23 / 0.12: 1.111 / 1.061
-# / 1.032 with the stored gains, 1.120 / 1.078 / 1.051 with the previous ones (README,
-# validation; docs/diagnostics/diagnostics.py timestep). PID moved 0.2 %, AFSMC 1.7 % between
-# 0.2 and 0.05 ms (previous gains).
+# Default dt: omega_max dt <= 0.25 (the highest mode sampled >= 25 times per period). Set by
+# the accuracy of the friction closed loop, not by the modes (0.5 keeps those within ~1 %):
+# MuJoCo's step is first order in dt, and at 0.25 AFODST's condition-2 rms is within 6 % of
+# the ODE's (docs/validation.md; the measurements at other steps: CHANGELOG.md).
 ACCURACY_OMEGA_DT = 0.25
 STABILITY_OMEGA_DT = 1.9    # semi-implicit Euler is stable for omega dt < 2; keep a 5 % margin
 SENSORS_PER_SIDE = 8        # order as written by mjcf.build_xml
@@ -281,16 +278,16 @@ class MujocoPlant:
             d.ctrl[self.motor] = eq.current_a
         self.forward()
 
-    def standalone_xml(self, eq: Equilibrium) -> str:
-        """MJCF of the compiled plant with the equilibrium as keyframe ``static`` (rotors held
-        by current) and the drum servo's holding torque: it steps in plain MuJoCo."""
-        ctrl = np.zeros(self.model.nu)
-        act = np.zeros(self.model.na)
-        if self.has_rotors:
-            ctrl[self.motor] = eq.current_a
-            act[self.motor_act] = eq.current_a
-        key = Keyframe("static", tuple(eq.qpos), tuple(act), tuple(ctrl), eq.drum_torque_n_m)
-        return build_xml(self.p, self.dt, self.opts, key)
+    def standalone_xml(self, eq: Equilibrium, display_ropes: bool = True) -> str:
+        """MJCF of the compiled plant whose default state (``qpos0``, zero controls; also
+        keyframe ``static``) is the static equilibrium ``eq``, rotors held by their holding
+        current as a motor bias and the drum by its servo: it opens at rest in MuJoCo's
+        viewer and steps in plain MuJoCo (``twin.plant.export``). ``display_ropes``: the
+        ropes drawn as force-free spatial tendons (not in the twin's run-time model)."""
+        key = Keyframe("static", tuple(eq.qpos), tuple(np.zeros(self.model.na)),
+                       tuple(np.zeros(self.model.nu)), eq.drum_torque_n_m)
+        return viewer_xml(build_xml(self.p, self.dt, self.opts, key), self.p, eq.qpos,
+                          eq.current_a if self.has_rotors else None, display_ropes)
 
     # ---------------------------------------------------------------- accessors
     def tension(self) -> np.ndarray:

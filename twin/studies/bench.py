@@ -48,7 +48,9 @@ def closed_loop(controller: str = "pid", preset: str = "lab", duration_s: float 
         r = run(p, make_controller(controller, p), [], duration_s)
         walls.append(r.wall_s)
     plant = MujocoPlant.from_params(p)
-    xml = plant.standalone_xml(plant.solve_equilibrium())
+    # without the display-only rope tendons (~12 % of a bare lab step), which the twin's
+    # run-time model does not have either
+    xml = plant.standalone_xml(plant.solve_equilibrium(), display_ropes=False)
     nsteps = int(round(duration_s / plant.dt))
     bare = bare_step_seconds(xml, nsteps, repeats)
     wall = min(walls)
@@ -58,17 +60,25 @@ def closed_loop(controller: str = "pid", preset: str = "lab", duration_s: float 
             "overhead_ratio": wall / bare, "target_ratio": TARGETS.get(controller)}
 
 
+CONTROLLERS = ("pid", "afodst")
+
+
 def run_benchmarks(print_fn: Callable[[str], None] = print,
-                   controllers: tuple[str, ...] = ("pid", "afodst")) -> dict:
+                   controllers: tuple[str, ...] = CONTROLLERS, duration_s: float = 12.0,
+                   progress: Callable[[], None] | None = None) -> dict:
+    """:func:`closed_loop` of each controller over ``duration_s`` simulated seconds, printed
+    as it goes; ``progress()`` after each."""
     out = []
     for name in controllers:
-        res = closed_loop(name)
+        res = closed_loop(name, duration_s=duration_s)
         out.append(res)
         target = f"   (target <= {res['target_ratio']:g})" if res["target_ratio"] else ""
-        print_fn(f"lab, {name}, {res['sim_s']:.0f} s at dt {res['timestep_s']:.3g} s")
+        print_fn(f"lab, {name}, {res['sim_s']:g} s at dt {res['timestep_s']:.3g} s")
         print_fn(f"  closed loop   {res['closed_loop_wall_s']:.3f} s wall  "
                  f"{res['realtime_factor']:6.1f}x real time")
         print_fn(f"  bare mj_step  {res['bare_step_wall_s']:.3f} s wall  "
                  f"{res['bare_realtime_factor']:6.1f}x real time")
         print_fn(f"  ratio closed loop / bare = {res['overhead_ratio']:.2f}{target}")
+        if progress is not None:
+            progress()
     return {"closed_loop": out}

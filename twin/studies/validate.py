@@ -20,12 +20,8 @@ f. (when the preset has drivetrain friction) open-loop stick-slip: a sine curren
    the friction closed loop lives in (currents held at breakaway between slips), compared
    trace by trace.
 Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
-braked rotors carry it no load anyway). The closed loop with friction is checked over seeds
-instead (an ODE run with friction takes ~12 s; tests/test_ode.py, README): AFODST with the
-stored gains on condition 2, lab preset as it is: ODE / MJCF mean rms over 64 seeds 1.061 at
-the default step (per-seed correlation 0.99). That gap is MuJoCo's first-order step error,
-1.111 at 0.2 ms and 1.032 at 0.05 ms, which is what set the default step
-(``twin.plant.mujoco_plant.ACCURACY_OMEGA_DT``).
+braked rotors carry it no load anyway). The closed loop with friction is chaotic run by run
+and is checked over seeds instead (tests/test_ode.py; the results: docs/validation.md).
 """
 
 from __future__ import annotations
@@ -248,29 +244,40 @@ def case_stick_slip(p: PlantParams) -> dict[str, Any]:
                  mujoco_rms_n=mj.metrics()["rms_n"], ode_rms_n=od.metrics()["rms_n"])
 
 
+CASES = ("a", "b", "c", "d", "e", "f")
+
+
 def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = print,
-                   friction_case: bool = True) -> dict[str, Any]:
-    """All cases on ``preset_name`` with one rope segment; prints a table as it goes.
+                   friction_case: bool = True, cases: tuple[str, ...] | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """All cases (or the letters in ``cases``) on ``preset_name`` with one rope segment;
+    prints a table as it goes and calls ``progress(done, total)`` after each case.
     ``friction_case``: add case f (when the preset has drivetrain friction)."""
     p = preset(preset_name).replace(rope_segments=1)
     print_fn(f"MJCF vs ODE, preset {preset_name}, one rope segment per span "
              "(reference: the ODE)")
     print_fn(f"  {'case':<62} {'nrmse':>10} {'tol':>8}  result  wall")
-    cases: list[dict[str, Any]] = []
-    steps: list[Callable[[], list[dict[str, Any]] | dict[str, Any]]] = [
-        lambda: case_static(p), lambda: case_current_step(p), lambda: case_hoisting(p),
-        lambda: case_closed_loop(p, preset_name=preset_name), lambda: case_modes(p)]
+    results: list[dict[str, Any]] = []
+    steps: list[tuple[str, Callable[[], list[dict[str, Any]] | dict[str, Any]]]] = [
+        ("a", lambda: case_static(p)), ("b", lambda: case_current_step(p)),
+        ("c", lambda: case_hoisting(p)),
+        ("d", lambda: case_closed_loop(p, preset_name=preset_name)),
+        ("e", lambda: case_modes(p))]
     if friction_case and getattr(p, "drivetrain_friction_n_m", 0.0) > 0:
-        steps.append(lambda: case_stick_slip(p))
-    for step in steps:
+        steps.append(("f", lambda: case_stick_slip(p)))
+    if cases is not None:
+        steps = [(letter, step) for letter, step in steps if letter in cases]
+    for i, (_, step) in enumerate(steps, 1):
         t0 = time.perf_counter()
         got = step()
         wall = time.perf_counter() - t0
         for c in got if isinstance(got, list) else [got]:
-            cases.append(c)
+            results.append(c)
             print_fn(f"  {c['name']:<62} {c['nrmse']:>10.3g} {c['tolerance']:>8.3g}  "
                      f"{'pass' if c['passed'] else 'FAIL':<6}  {wall:.1f} s")
-    failed = [c["name"] for c in cases if not c["passed"]]
+        if progress is not None:
+            progress(i, len(steps))
+    failed = [c["name"] for c in results if not c["passed"]]
     print_fn("all cases pass" if not failed else f"{len(failed)} case(s) fail: " +
              "; ".join(failed))
-    return {"preset": preset_name, "cases": cases}
+    return {"preset": preset_name, "cases": results}
