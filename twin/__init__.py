@@ -26,11 +26,12 @@ from twin.gains.factory import make_controller
 from twin.io.scenario import Scenario
 from twin.plant.faults import Fault, condition_faults
 from twin.plant.params import PRESETS, PlantParams, design_model, preset
+from twin.plant.profile import Estop, LoadChange, Profile
 from twin.sim.rollout import Rollout
 
-__all__ = ["BadInput", "Fault", "PRESETS", "PlantParams", "Rollout", "Scenario", "Simulation",
-           "SimulationDiverged", "condition_faults", "design_model", "make_controller",
-           "preset", "record", "simulate"]
+__all__ = ["BadInput", "Estop", "Fault", "LoadChange", "PRESETS", "PlantParams", "Profile",
+           "Rollout", "Scenario", "Simulation", "SimulationDiverged", "condition_faults",
+           "design_model", "make_controller", "preset", "record", "simulate"]
 
 
 def __getattr__(name: str) -> Any:

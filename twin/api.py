@@ -19,6 +19,7 @@ from twin.errors import BadInput, SimulationDiverged
 from twin.gains.factory import make_controller
 from twin.plant.faults import Fault
 from twin.plant.params import PlantParams
+from twin.plant.profile import Estop, Event, LoadChange, Profile
 from twin.sim.loop import SampledLoop
 from twin.sim.rollout import Rollout
 from twin.sim.runner import check_run, make_plant, run
@@ -40,23 +41,34 @@ def _controller(controller: Controller | str | None, params: PlantParams, gains:
 def simulate(params: PlantParams, controller: Controller | str, *,
              faults: Iterable[Fault] = (), duration_s: float = 12.0, seed: int = 0,
              plant: str = "mujoco", gains: Any = None,
-             meta: dict[str, Any] | None = None) -> Rollout:
+             meta: dict[str, Any] | None = None, profile: Profile | None = None,
+             events: Iterable[Event] = ()) -> Rollout:
     """Run ``controller`` on the twin for ``duration_s`` seconds from the static equilibrium,
     sampled at 1 kHz, and return the :class:`~twin.sim.rollout.Rollout`.
 
     ``controller``: an object satisfying ``controllers.Controller``, or a name (registered,
     or ``package.module:ClassName``) built by :func:`make_controller` with ``gains``.
     ``plant``: ``"mujoco"`` (the twin) or ``"ode"`` (the analytic reference model).
-    Raises ``BadInput`` for invalid input and ``SimulationDiverged`` (carrying the record of
-    what ran as ``.rollout``) if the run blows up.
+    ``profile``: the drum's schedule, a :class:`twin.Profile` (trapezoid, s-curve or a
+    replayed drum log; negative distances lower); default the parameter set's trapezoid
+    (``hoist_*`` fields). ``events``: :class:`twin.Estop` and :class:`twin.LoadChange`
+    events. Raises ``BadInput`` for invalid input and ``SimulationDiverged`` (carrying the
+    record of what ran as ``.rollout``) if the run blows up.
 
     >>> import twin
     >>> r = twin.simulate(twin.preset("lab"), "pid", duration_s=0.5)
     >>> r.samples_done, r.metrics()["within_regulation"]
     (500, True)
+    >>> down = twin.Profile("s-curve", -0.2, speed_m_s=0.1, accel_m_s2=0.1, jerk_m_s3=0.5,
+    ...                     start_s=0.1)
+    >>> r = twin.simulate(twin.preset("lab"), "none", duration_s=1.0, profile=down,
+    ...                   events=[twin.Estop(time=0.8, decel_m_s2=0.5, delay_s=0.05)])
+    >>> round(float(r.skip_position_m[-1]), 2), r.metrics()["slack_s"]
+    (-0.07, 0.0)
     """
     c = _controller(controller, params, gains)
-    return run(params, c, faults, duration_s, seed, plant, meta)
+    return run(params, c, faults, duration_s, seed, plant, meta, profile=profile,
+               events=events)
 
 
 class Simulation:
@@ -66,7 +78,8 @@ class Simulation:
     measurement; ``step(currents=None)`` holds ``currents`` (A, left and right; with a
     controller given, ``None`` lets the controller act) over one control period (zero-order
     hold) and returns the next measurement and an ``info`` dict; ``rollout()`` is the record
-    so far. Stepping with a controller gives exactly the numbers of :func:`simulate`.
+    so far. Stepping with a controller gives exactly the numbers of :func:`simulate`;
+    ``profile`` and ``events`` as there.
 
     >>> import twin
     >>> sim = twin.Simulation(twin.preset("lab"), "pid", duration_s=0.01)
@@ -80,9 +93,13 @@ class Simulation:
     def __init__(self, params: PlantParams, controller: Controller | str | None = None, *,
                  faults: Iterable[Fault] = (), duration_s: float = 12.0, seed: int = 0,
                  plant: str = "mujoco", gains: Any = None,
-                 meta: dict[str, Any] | None = None):
+                 meta: dict[str, Any] | None = None, profile: Profile | None = None,
+                 events: Iterable[Event] = ()):
         self.controller = _controller(controller, params, gains, optional=True)
-        self.faults = check_run(params, self.controller, faults, duration_s, seed, plant)
+        self.events = tuple([events] if isinstance(events, Estop | LoadChange) else events)
+        self.faults = check_run(params, self.controller, faults, duration_s, seed, plant,
+                                profile, self.events)
+        self.profile = profile
         self.params, self.duration_s, self.seed, self.plant = params, duration_s, seed, plant
         self.meta = meta
         self._loop: SampledLoop | None = None
@@ -112,8 +129,9 @@ class Simulation:
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
                 raise BadInput("seed", f"must be an integer >= 0 (got {seed!r})")
             self.seed = int(seed)
-        loop = SampledLoop(make_plant(self.params, self.plant), self.controller, self.faults,
-                           self.duration_s, self.seed, self.meta)
+        loop = SampledLoop(make_plant(self.params, self.plant, self.profile), self.controller,
+                           self.faults, self.duration_s, self.seed, self.meta,
+                           profile=self.profile, events=self.events)
         self._loop = loop
         return loop.sense().copy()
 

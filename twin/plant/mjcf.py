@@ -4,8 +4,18 @@ Physics (SPEC Sec. 2-4, N = ``rope_segments`` per span):
 
 * Rope stretches are fixed tendons, linear in the joint coordinates, exactly SPEC's
   ``e_c = r_wd theta_wd - r_s theta_s + d_s sin(theta_qx)`` and
-  ``e_v = r_s theta_s + d_s - d_cn`` when N = 1; each segment has stiffness EA/l_seg and
-  Kelvin-Voigt damping tau EA/l_seg.
+  ``e_v = r_s theta_s + d_s - d_cn`` when N = 1. Each segment's force is a tension-only
+  Kelvin-Voigt element (``twin.plant.rope``): a force actuator ``{segment}_force`` on the
+  stretch tendon, gear -1 (actuator length -e), affine bias ``biasprm = [-k o, -k, -c]``:
+  T = k (e - o) + c e' with k = EA/l_seg, c = tau EA/l_seg, clamped to ``forcerange``
+  [0, inf) so that it never pushes.
+  (A tendon spring with a two-value ``springlength`` dead band is zero in compression, but
+  the tendon's damping still acts there; the clamped actuator switches both.) MuJoCo's
+  implicitfast step includes each actuator's velocity derivative c also while it is clamped
+  (``mjd_actuator_vel`` does not test the clamp), which only damps the accelerations of a slack
+  segment's nodes by h c / m ~ 3e-4 of themselves on the deep shaft (h = the step, m = rho
+  l_seg); no force results. The link tendons (load cells) are the same element, and their
+  ``actuatorfrc`` sensors ``{side}_load_cell`` read the tension in newtons.
 * Rope mass is the consistent (linear-shape) mass of every segment,
   ``rho l (a^2 + a b + b^2)/6 = 1/2 rho l ((a+b)/2)^2 + 1/2 (rho l/12)(a-b)^2``: tendon
   armature ``rho l`` on a "mean" tendon and ``rho l/12`` on the stretch tendon.
@@ -80,9 +90,10 @@ def rope_segments(p: PlantParams, opts: BuildOptions = FREE) -> list[RopeSegment
 def static_weight_forces(p: PlantParams, side: str, opts: BuildOptions) -> Combo:
     """Constant generalized forces: catenary weight and attachment weight (SPEC App. A)."""
     n, s = catenary_segments(p), p.sin_qx
-    r_wd = p.drum_radii_m[SIDES.index(side)]
-    axial = rope.weight(p, rope.segment_length(p, "catenary")) * s   # along the incline
-    g, rho = p.gravity_m_s2, p.rope_linear_density_kg_m
+    i = SIDES.index(side)
+    r_wd = p.drum_radii_m[i]
+    axial = rope.weight(p, rope.segment_length(p, "catenary"), i) * s   # along the incline
+    g, rho = p.gravity_m_s2, rope.density(p, i)
     cos2 = 1.0 - s * s
     terms: list[tuple[float, Combo]] = []
     if not opts.drum_held:
@@ -111,6 +122,17 @@ def drum_servo_gains(p: PlantParams) -> tuple[float, float]:
     """PD gains of the stiff hoist speed servo: (kp N m/rad, kv N m s/rad), zeta = 0.7."""
     w = 2 * math.pi * p.drum_servo_bandwidth_hz
     return p.drum_inertia_kg_m2 * w * w, 2 * 0.7 * p.drum_inertia_kg_m2 * w
+
+
+TENSION_MAX_N = 1e30          # the clamp's open end (MuJoCo needs a finite forcerange)
+
+
+def _tension_only(name: str, tendon: str, k: float, c: float, offset: float) -> str:
+    """A tension-only Kelvin-Voigt element on ``tendon`` (gear -1: the actuator length is
+    -e): T = -k o + k e + c e', clamped to [0, TENSION_MAX_N]; group 4, not a user input."""
+    return (f'    <general name="{name}" tendon="{tendon}" gear="-1" gainprm="0" '
+            f'biastype="affine" biasprm="{_g(-k * offset)} {_g(-k)} {_g(-c)}" '
+            f'forcelimited="true" forcerange="0 {_g(TENSION_MAX_N)}" group="4"/>')
 
 
 def _fixed(name: str, combo: Combo, attrs: str = "") -> str:
@@ -256,24 +278,27 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
     # Grouped so that the vertical segments' stretch and mass tendons are contiguous: the
     # plant rewrites them at every sample as the rope winds, as slices.
     groups: dict[tuple[str, str], list[str]] = defaultdict(list)
+    forces: dict[str, list[str]] = defaultdict(list)
     for seg in rope_segments(p, opts):
-        l_seg = rope.segment_length(p, seg.span)
+        l_seg = rope.segment_length(p, seg.span, side=seg.side)
         name = f"{seg.side_name}_{seg.span}_segment{seg.index}"
         groups[seg.span, "stretch"].append(_fixed(
-            name, seg.stretch, f'stiffness="{_g(rope.stiffness(p, l_seg))}" '
-            f'damping="{_g(rope.damping(p, l_seg))}" springlength="0" '
-            f'armature="{_g(rope.stretch_mass(p, l_seg))}"'))
-        groups[seg.span, "mass"].append(_fixed(f"{name}_mass", seg.mean,
-                                               f'armature="{_g(rope.mean_mass(p, l_seg))}"'))
+            name, seg.stretch, f'armature="{_g(rope.stretch_mass(p, l_seg, seg.side))}"'))
+        groups[seg.span, "mass"].append(_fixed(
+            f"{name}_mass", seg.mean, f'armature="{_g(rope.mean_mass(p, l_seg, seg.side))}"'))
+        k = rope.stiffness(p, l_seg, seg.side)
+        o = rope.vertical_offset(p, seg.side) if seg.span == "vertical" else 0.0
+        forces[seg.span].append(_tension_only(f"{name}_force", name, k,
+                                              rope.damping(p, l_seg, seg.side), o))
     for group in (("vertical", "stretch"), ("vertical", "mass"), ("catenary", "stretch"),
                   ("catenary", "mass")):
         L.extend(groups[group])
     for i, side in enumerate(SIDES):
         roll = half_b if i == 0 else -half_b
         L.append(_fixed(f"{side}_tension_link",
-                        {f"{side}_rope_end_slide": 1.0, "skip_slide": -1.0, "skip_roll": roll},
-                        f'stiffness="{_g(p.link_stiffness_n_m)}" '
-                        f'damping="{_g(p.link_damping_n_s_m)}" springlength="0"'))
+                        {f"{side}_rope_end_slide": 1.0, "skip_slide": -1.0, "skip_roll": roll}))
+        forces["link"].append(_tension_only(f"{side}_tension_link_force", f"{side}_tension_link",
+                                            p.link_stiffness_n_m, p.link_damping_n_s_m, 0.0))
         ema = {f"{side}_carriage_slide": -1.0}
         if not opts.rotors_held:
             ema = {f"{side}_rotor_hinge": p.transmission_m_rad, **ema}
@@ -304,17 +329,22 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
         for side in SIDES:
             L.append(f'    <motor name="{side}_resistance_fault" joint="{side}_rotor_hinge" '
                      'gear="1"/>')
-    weight_v = rope.weight(p, rope.segment_length(p, "vertical"))
     for side in SIDES:
         L.append(f'    <general name="{side}_static_weight" tendon="{side}_static_weight" '
                  'gainprm="0" biastype="affine" biasprm="1 0 0"/>')
-    for side in SIDES:
+    for i, side in enumerate(SIDES):
+        weight_v = rope.weight(p, rope.segment_length(p, "vertical", side=i), i)
         L.append(f'    <general name="{side}_vertical_rope_weight" '
                  f'tendon="{side}_vertical_rope_weight" gainprm="0" biastype="affine" '
                  f'biasprm="{_g(weight_v)} 0 0"/>')
     moment = -p.skip_mass_kg * p.gravity_m_s2 * p.load_offset_m
     L.append(f'    <general name="skip_load_offset" joint="skip_roll" gainprm="0" '
              f'biastype="affine" biasprm="{_g(moment)} 0 0"/>')
+    # guide rolling resistance and aerodynamic drag, evaluated at each sample (ctrl = N)
+    L.append('    <motor name="skip_guide_drag" joint="skip_slide" gear="1" group="4"/>')
+    # the rope's force elements last, vertical segments contiguous: rewritten as a slice
+    for group in ("vertical", "catenary", "link"):
+        L.extend(forces[group])
     L.append('  </actuator>')
 
     # ---- sensors ----
@@ -330,6 +360,8 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
             L.append(f'    <jointvel name="{side}_rotor_speed" joint="{side}_rotor_hinge"/>')
         L.append(f'    <jointpos name="{side}_carriage_position" joint="{side}_carriage_slide"/>')
         L.append(f'    <jointvel name="{side}_carriage_velocity" joint="{side}_carriage_slide"/>')
+    for side in SIDES:
+        L.append(f'    <actuatorfrc name="{side}_load_cell" actuator="{side}_tension_link_force"/>')
     L.append('  </sensor>')
     if key is not None:
         L.append('  <keyframe>')

@@ -21,7 +21,8 @@ from twin.plant.base import Equilibrium
 from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
 from twin.plant.params import PlantParams
-from twin.plant.profile import DrumSchedule
+from twin.plant.profile import DrumSchedule, guide_law
+from twin.plant.rope import check_taut
 
 # Default dt: omega_max dt <= 0.25, the highest mode sampled >= 25 times per period. Set by the
 # closed loop, not the modes (0.5 keeps those within ~1 %): MuJoCo's step is first order in dt
@@ -56,7 +57,9 @@ def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     K = -d(qfrc_smooth)/dq by central differences (exact here: every force is linear in q)."""
     d = mujoco.MjData(m)
     saved = m.dof_frictionloss.copy()
+    limited = m.actuator_forcelimited.copy()
     m.dof_frictionloss[:] = 0.0
+    m.actuator_forcelimited[:] = 0          # the ropes' tension-only clamps sit at e = 0
     try:
         with dispatch.inert(d):
             mujoco.mj_forward(m, d)
@@ -74,27 +77,39 @@ def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
                 k[:, j] = -(fp - d.qfrc_smooth) / (2 * h)
     finally:
         m.dof_frictionloss[:] = saved
+        m.actuator_forcelimited[:] = limited
     return 0.5 * (k + k.T), mass
 
 
-def highest_frequency_rad_s(p: PlantParams) -> float:
+def highest_frequency_rad_s(p: PlantParams, wound_m: float | None = None) -> float:
     """omega_max of the undamped model (drum and rotors free), from K v = w^2 M v, at the
-    shortest vertical rope of the run (the end of the hoist), where segments are stiffest."""
-    shortest = dataclasses.replace(
-        p, vertical_rope_length_m=p.vertical_rope_length_m - p.hoist_distance_m)
+    shortest vertical rope of the run, where segments are stiffest: ``wound_m`` of rope wound
+    onto the left compartment at most (the right one winds (1 + eps_r) as much), default the
+    parameter set's hoisting distance (its trapezoid)."""
+    wound = p.hoist_distance_m
+    if wound_m is not None:
+        wound = max(wound_m, wound_m * (1.0 + p.drum_radius_mismatch))
+    shortest = dataclasses.replace(p, vertical_rope_length_m=p.vertical_rope_length_m - wound)
     m = dispatch.compile_xml(build_xml(shortest, 1e-4))
     k, mass = stiffness_and_mass(m)
     w2 = scipy.linalg.eigh(k, mass, eigvals_only=True)
     return math.sqrt(max(w2.max(), 0.0))
 
 
-def choose_timestep(p: PlantParams, field: str = "plant_overrides.timestep_s") -> float:
+def steps_for(w: float, ts: float) -> int:
+    """Physics steps per control period for omega_max ``w``: omega_max dt <= ACCURACY_OMEGA_DT."""
+    return max(1, math.ceil(w * ts / ACCURACY_OMEGA_DT))
+
+
+def choose_timestep(p: PlantParams, field: str = "plant_overrides.timestep_s",
+                    wound_m: float | None = None) -> float:
     """The physics step: the user's (refused if unstable) or the largest T_s/n with
-    omega_max dt <= ACCURACY_OMEGA_DT. MuJoCo's implicit integrators are explicit in stiffness,
-    so the rope's highest segment frequency sets the limit."""
-    w = highest_frequency_rad_s(p)
+    omega_max dt <= ACCURACY_OMEGA_DT at the shortest rope of the run (``wound_m`` of rope
+    wound at most; default the parameter set's trapezoid). MuJoCo's implicit integrators are
+    explicit in stiffness, so the rope's highest segment frequency sets the limit."""
+    w = highest_frequency_rad_s(p, wound_m)
     ts = p.control_period_s
-    auto = ts / max(1, math.ceil(w * ts / ACCURACY_OMEGA_DT))
+    auto = ts / steps_for(w, ts)
     if p.timestep_s <= 0:
         return auto
     if w * p.timestep_s >= STABILITY_OMEGA_DT:
@@ -142,6 +157,26 @@ class _Gate:
         self.reg.next_t = k * self.period - self.half_dt if k < self.k1 else math.inf
 
 
+ADAPTIVE_GRID = 12          # vertical lengths at which omega_max is computed for adaptive dt
+
+
+def adaptive_steps(p: PlantParams, vertical_length: np.ndarray) -> list[int]:
+    """Physics steps per sample when the step follows the ropes' lengths: omega_max is
+    computed (:func:`highest_frequency_rad_s`) at ADAPTIVE_GRID lengths spaced geometrically
+    over the run's range of the shorter rope, and each sample takes the value at the next
+    shorter grid length (omega_max only grows as a rope shortens), so omega_max dt <=
+    ACCURACY_OMEGA_DT at every sample. A grid length is given to the left rope (a longer
+    right rope keeps its extra length; a shorter one is then shorter still: conservative)."""
+    shortest = vertical_length.min(axis=1)
+    lo, hi = float(shortest.min()), float(shortest.max())
+    grid = np.array([lo]) if hi - lo < 1e-9 * hi else np.geomspace(lo, hi, ADAPTIVE_GRID)
+    steps = np.array([steps_for(highest_frequency_rad_s(dataclasses.replace(
+        p, vertical_rope_length_m=float(g), hoist_distance_m=0.0)), p.control_period_s)
+        for g in grid])
+    idx = np.clip(np.searchsorted(grid, shortest, side="right") - 1, 0, len(grid) - 1)
+    return steps[idx].tolist()
+
+
 class MujocoPlant:
     """The compiled twin and its accessors. Build with :meth:`from_params`."""
 
@@ -162,8 +197,18 @@ class MujocoPlant:
                                    for s in SIDES for k in range(n)])
         self.vert_weight = np.array([_id(m, T.mjOBJ_ACTUATOR, f"{s}_vertical_rope_weight")
                                      for s in SIDES])
-        self.cat_drum_segment = np.array([_id(m, T.mjOBJ_TENDON, f"{s}_catenary_segment0")
-                                          for s in SIDES])
+        self.vert_force = np.array([_id(m, T.mjOBJ_ACTUATOR, f"{s}_vertical_segment{k}_force")
+                                    for s in SIDES for k in range(n)])
+        self.cat_drum_force = np.array([_id(m, T.mjOBJ_ACTUATOR, f"{s}_catenary_segment0_force")
+                                        for s in SIDES])
+        self.link_force = np.array([_id(m, T.mjOBJ_ACTUATOR, f"{s}_tension_link_force")
+                                    for s in SIDES])
+        # every tension-only element, contiguous (vertical, catenary, links: mjcf.build_xml)
+        first = int(self.vert_force[0])
+        self.rope_forces = slice(first, int(self.link_force[-1]) + 1)
+        self.guide_drag = _id(m, T.mjOBJ_ACTUATOR, "skip_guide_drag")
+        self.skip_body = _id(m, T.mjOBJ_BODY, "skip")
+        self.skip_dof = m.jnt_dofadr[_id(m, T.mjOBJ_JOINT, "skip_slide")]
         self.ema_link = np.array([_id(m, T.mjOBJ_TENDON, f"{s}_ema_link") for s in SIDES])
         self.sensor0 = m.sensor_adr[_id(m, T.mjOBJ_SENSOR, "left_tension_sensor_stretch")]
         self.has_rotors = not opts.rotors_held
@@ -208,12 +253,22 @@ class MujocoPlant:
             self._sd_t = self._sd.T
         self._vert = (_as_slice(self.vert_stretch), _as_slice(self.vert_mass))
         self._weight_bias = m.actuator_biasprm[_as_slice(self.vert_weight), 0]   # a view
-        self._lengthspring = m.tendon_lengthspring                              # a view
-        self._cat_drum = tuple(int(i) for i in self.cat_drum_segment)
+        self._vert_bias = m.actuator_biasprm[_as_slice(self.vert_force), :3]     # a view
+        self._bias0 = m.actuator_biasprm[:, 0]                                  # a view
+        self._cat_drum = tuple(int(i) for i in self.cat_drum_force)
+        self._cat_k = np.array([rope.stiffness(p, rope.segment_length(p, "catenary"), i)
+                                for i in range(2)])
+        self._rope_force = self.data.actuator_force[self.rope_forces]           # a view
+        self._link_kc = (p.link_stiffness_n_m, p.link_damping_n_s_m)
+        self._qvel = self.data.qvel
+        self._steps: list[int] | None = None      # per-sample physics steps (adaptive dt)
 
     @classmethod
-    def from_params(cls, p: PlantParams, opts: BuildOptions = FREE) -> MujocoPlant:
-        return cls(p, choose_timestep(p), opts)
+    def from_params(cls, p: PlantParams, opts: BuildOptions = FREE,
+                    wound_m: float | None = None) -> MujocoPlant:
+        """The plant with its step chosen for the shortest rope of the run (``wound_m`` of
+        rope wound at most; default the parameter set's trapezoid)."""
+        return cls(p, choose_timestep(p, wound_m=wound_m), opts)
 
     @property
     def ncoord(self) -> int:
@@ -247,6 +302,8 @@ class MujocoPlant:
         free = np.setdiff1d(np.arange(m.nv), held)
         saved = m.dof_frictionloss.copy()
         m.dof_frictionloss[:] = 0.0
+        limited = m.actuator_forcelimited.copy()
+        m.actuator_forcelimited[:] = 0           # solved as linear, checked taut below
         try:
             k, _ = stiffness_and_mass(m)
             d.qpos[:] = 0.0
@@ -259,8 +316,11 @@ class MujocoPlant:
                 d.qpos[free] += np.linalg.solve(k[np.ix_(free, free)], f)
             self.forward()
             resid = d.qfrc_smooth.copy()
+            forces = d.actuator_force[self.rope_forces].copy()
         finally:
             m.dof_frictionloss[:] = saved
+            m.actuator_forcelimited[:] = limited
+        check_taut(self.p, forces)
         drum_torque = 0.0
         if self.has_drum:
             drum_torque = -resid[self.drum_dof]
@@ -294,15 +354,18 @@ class MujocoPlant:
 
     # ---------------------------------------------------------------- accessors
     def tension(self) -> np.ndarray:
-        """Rope tensions at the links (load cells), N: k_cn stretch + c_cn rate."""
-        sd = self._sd
-        return self.p.link_stiffness_n_m * sd[:, 0] + self.p.link_damping_n_s_m * sd[:, 1]
+        """Rope tensions at the links (load cells), N: max(0, k_cn stretch + c_cn rate), the
+        force of the link's tension-only element."""
+        sd, (k, c) = self._sd, self._link_kc
+        return np.maximum(k * sd[:, 0] + c * sd[:, 1], 0.0)
 
     def measure(self) -> Measurements:
         """Fill the (reused) measurement record from the sensors; see controllers.base.
-        F_cn = k_cn stretch + c_cn rate (load cell); F_ema = k_ema (stretch - offset) + c rate."""
+        F_cn = max(0, k_cn stretch + c_cn rate) (the load cell: the link element's force);
+        F_ema = k_ema (stretch - offset) + c rate."""
         buf = self._buf
         np.matmul(self._w, self._sd_t, out=buf[:6])
+        np.maximum(buf[0], 0.0, out=buf[0])
         if self._ema_offset:
             buf[5] -= self.p.ema_stiffness_n_m * self.ema_springlength
         buf[6] = self._act
@@ -327,7 +390,19 @@ class MujocoPlant:
         return self.data.qpos
 
     def describe(self) -> dict:
-        return {"plant": "mujoco", "timestep_s": self.dt}
+        out = {"plant": "mujoco", "timestep_s": self.dt}
+        if self._steps is not None:
+            out["timestep_max_s"] = self.period / min(self._steps)
+        return out
+
+    def segment_forces(self) -> np.ndarray:
+        """Forces of every tension-only element (rope segments: vertical, catenary; then the
+        links), N, as of the last physics step (a view)."""
+        return self._rope_force
+
+    def min_segment_force(self) -> float:
+        """The smallest element force of the last physics step, N (0 = something is slack)."""
+        return float(self._rope_force.min())
 
     def skip_position(self) -> float:
         return float(self.data.qpos[self.skip_qpos])
@@ -347,40 +422,44 @@ class MujocoPlant:
     # ---------------------------------------------------------------- run-time updates
     def vertical_length_table(self, l_v: np.ndarray) -> np.ndarray:
         """Per-sample model values for vertical rope lengths ``l_v`` (n, 2): rows of
-        [stiffness (2N), damping (2N), stretch armature (2N), mass armature (2N), weight (2)]."""
+        [force-element bias [-k o, -k, -c] per segment (3 x 2N, segment-major), stretch
+        armature (2N), mass armature (2N), weight (2)]."""
         p, n = self.p, self._n
         l_each = rope.segment_length(p, "vertical", l_v)           # (n, 2)
         l_seg = np.repeat(l_each, n, axis=1)
-        return np.hstack([rope.stiffness(p, l_seg), rope.damping(p, l_seg),
-                          rope.stretch_mass(p, l_seg), rope.mean_mass(p, l_seg),
-                          rope.weight(p, l_each)])
+        side = np.repeat(np.array([0, 1]), n)
+        offset = np.repeat([rope.vertical_offset(p, 0), rope.vertical_offset(p, 1)], n)
+        k = rope.stiffness(p, l_seg, side)
+        bias = np.stack([-k * offset, -k, -rope.damping(p, l_seg, side)], axis=2)
+        return np.hstack([bias.reshape(len(l_v), -1), rope.stretch_mass(p, l_seg, side),
+                          rope.mean_mass(p, l_seg, side),
+                          rope.weight(p, l_each, np.array([0, 1]))])
 
     def set_vertical_row(self, row: np.ndarray) -> None:
         """Apply one row of :meth:`vertical_length_table` (quasi-static length change; the
         d(M)/dt terms of the varying rope mass are neglected)."""
         m, n2 = self.model, 2 * self._n
         stretch, mass = self._vert
-        m.tendon_stiffness[stretch] = row[:n2]
-        m.tendon_damping[stretch] = row[n2:2 * n2]
-        m.tendon_armature[stretch] = row[2 * n2:3 * n2]
-        m.tendon_armature[mass] = row[3 * n2:4 * n2]
-        self._weight_bias[:] = row[4 * n2:]
+        self._vert_bias[:] = row[:3 * n2].reshape(n2, 3)
+        m.tendon_armature[stretch] = row[3 * n2:4 * n2]
+        m.tendon_armature[mass] = row[4 * n2:5 * n2]
+        self._weight_bias[:] = row[5 * n2:]
 
     def set_vertical_lengths(self, l_v: np.ndarray) -> None:
         """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow."""
         self.set_vertical_row(self.vertical_length_table(np.asarray(l_v)[None, :])[0])
 
-    @staticmethod
-    def winding_table(delta: np.ndarray) -> np.ndarray:
-        """Per-sample spring lengths (n, 2, 2) of the drum-end catenary segments for extra
-        rope ``delta`` (n, 2), m, wound onto each groove (crossovers, irregularity)."""
-        return -np.repeat(delta[:, :, None], 2, axis=2)
+    def winding_table(self, delta: np.ndarray) -> np.ndarray:
+        """Per-sample force-element constants (n, 2) of the drum-end catenary segments for
+        extra rope ``delta`` (n, 2), m, wound onto each groove (layers, crossovers,
+        irregularity): offset o = -delta, bias -k o = k delta."""
+        return delta * self._cat_k
 
     def set_winding_row(self, row: np.ndarray) -> None:
         """Apply one row of :meth:`winding_table`."""
-        (left, right), springs = self._cat_drum, self._lengthspring
-        springs[left] = row[0]
-        springs[right] = row[1]
+        (left, right), bias = self._cat_drum, self._bias0
+        bias[left] = row[0]
+        bias[right] = row[1]
 
     def set_winding_offsets(self, delta: np.ndarray) -> None:
         """Extra rope length wound onto each drum groove (2,), m."""
@@ -405,6 +484,17 @@ class MujocoPlant:
     def set_resistance(self, torque: np.ndarray) -> None:
         """Movement-resistance fault torque f_af1 (2,), N m, opposing positive rotation."""
         self.data.ctrl[self.fault_torque] = -torque
+
+    def set_payload(self, added_kg: float) -> None:
+        """Payload added to the conveyance, kg: its mass and (in proportion) inertia."""
+        p, m = self.p, self.model
+        mass = p.skip_mass_kg + added_kg
+        m.body_mass[self.skip_body] = mass
+        m.body_inertia[self.skip_body] = p.skip_inertia_kg_m2 * mass / p.skip_mass_kg
+
+    def set_guide_force(self, force_n: float) -> None:
+        """Guide and aerodynamic drag on the conveyance, N (up positive)."""
+        self._ctrl[self.guide_drag] = force_n
 
     def set_brakes(self, on: np.ndarray) -> None:
         self.model.dof_damping[self.rotor_dof] = (self.p.motor_damping_n_m_s_rad +
@@ -432,12 +522,29 @@ class MujocoPlant:
         resistance_on[1:] |= resistance_on[:-1]                 # write the zero after a window
         self._resistance_on = resistance_on.tolist()
         self._transmission_on = faults.any_transmission
+        pay = drum.payload_kg if len(drum.payload_kg) else np.zeros(n)
+        loading = np.zeros(n, dtype=bool)
+        loading[1:] = np.diff(pay) != 0
+        loading[0] = pay[0] != 0
+        self._loading = loading.tolist()
+        self._payload = pay.tolist()
+        self._guide = guide_law(self.p)
+        self._steps = None
+        if self.p.adaptive_timestep and self.p.timestep_s <= 0:
+            self._steps = adaptive_steps(self.p, drum.vertical_length)
+            self.model.opt.timestep = self.period / self._steps[0]
 
     def apply(self, k: int) -> None:
         self._ctrl[self.drum_servo] = self._drum_ctrl[k]
         if self._moving[k]:
             self.set_vertical_row(self._vertical[k])
             self.set_winding_row(self._winding[k])
+        if self._steps is not None:
+            self.model.opt.timestep = self.period / self._steps[k]
+        if self._loading[k]:
+            self.set_payload(self._payload[k])
+        if self._guide is not None:
+            self._ctrl[self.guide_drag] = self._guide(self._qvel[self.skip_dof])
         faults = self._faults
         if self._fault_changed[k]:
             self.set_efficiency(faults.efficiency[k])
@@ -453,8 +560,13 @@ class MujocoPlant:
         every CHECK_EVERY_S. Raises RuntimeError if the callback did not run (another
         callback was put in MuJoCo's slot meanwhile)."""
         m, d = self.model, self.data
-        gate = _Gate(on_sample, k0, k1, self.period, self.dt)
-        total = (k1 - k0) * self.steps_per_sample
+        if self._steps is None:
+            total = (k1 - k0) * self.steps_per_sample
+            dt_min = self.dt
+        else:
+            total = sum(self._steps[k0:k1])
+            dt_min = self.period / max(self._steps[k0:k1])
+        gate = _Gate(on_sample, k0, k1, self.period, dt_min)
         chunk = max(self.steps_per_sample, int(round(CHECK_EVERY_S / self.dt)))
         with dispatch.owning(d, gate, gate.first_time()) as reg:
             gate.reg = reg

@@ -109,8 +109,8 @@ from twin.plant.base import Equilibrium
 from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import drum_servo_gains
 from twin.plant.params import PlantParams
-from twin.plant.profile import DrumSchedule
-from twin.plant.rope import SIDES, Linear, catenary_segments
+from twin.plant.profile import DrumSchedule, guide_law
+from twin.plant.rope import SIDES, Linear, catenary_segments, check_taut
 
 METHODS = ("expm", "Radau", "BDF", "LSODA")
 RTOL = 1e-8
@@ -192,9 +192,20 @@ class QuadraticForm:
         """Add 1/2 half_w (u.x)^2 (a lumped inertia, a spring, a dashpot)."""
         return self.add(half_w / 2, u)
 
-    def add_segment(self, mass: float, a: Linear, b: Linear) -> QuadraticForm:
-        """Consistent (linear-shape) span energy mass (a^2 + a b + b^2)/6 (SPEC Sec. 2)."""
-        return self.add(mass / 6, a).add(mass / 6, a, b).add(mass / 6, b)
+    def add_segment(self, mass: float, a: Linear, b: Linear,
+                    lumping: float = 0.0) -> QuadraticForm:
+        """Consistent (linear-shape) span energy mass (a^2 + a b + b^2)/6 (SPEC Sec. 2); with
+        ``lumping`` lambda > 0, mass ((a+b)/2)^2 / 2 + mass (1 + 2 lambda)/12 (a-b)^2 / 2
+        (``twin.plant.rope``)."""
+        if lumping == 0.0:
+            return self.add(mass / 6, a).add(mass / 6, a, b).add(mass / 6, b)
+        mean = {k: 0.5 * v for k, v in a.items()}
+        for k, v in b.items():
+            mean[k] = mean.get(k, 0.0) + 0.5 * v
+        stretch = dict(a)
+        for k, v in b.items():
+            stretch[k] = stretch.get(k, 0.0) - v
+        return self.add_square(mass, mean).add_square(mass * (1 + 2 * lumping) / 12, stretch)
 
     @property
     def hessian(self) -> np.ndarray:
@@ -243,45 +254,61 @@ class OdeModel:
             t0.add_square(p.motor_inertia_kg_m2, {f"{side}_rotor_hinge": 1.0})
         t0.add_square(p.skip_mass_kg, {"skip_slide": 1.0})
         t0.add_square(p.skip_inertia_kg_m2, {"skip_roll": 1.0})
-        # potential (elastic part) and dissipation that do not vary
+        # potential (elastic part) and dissipation that do not vary; the rope's tension-only
+        # elements are kept apart (``elements``), as they switch between taut and slack
         u0, d0 = qf(), qf()
+        lam = p.rope_mass_lumping
         self.m_vertical = [qf(), qf()]
-        self.s_vertical = [qf(), qf()]
-        for seg in self.segments:
-            if seg.span == "catenary":
-                t0.add_segment(rope.mean_mass(p, l_cat), seg.a, seg.b)
-                u0.add_square(rope.stiffness(p, l_cat), seg.stretch)
-                d0.add_square(rope.damping(p, l_cat), seg.stretch)
-            else:                   # per unit segment mass and stiffness: scaled at run time
-                self.m_vertical[seg.side].add_segment(1.0, seg.a, seg.b)
-                self.s_vertical[seg.side].add_square(1.0, seg.stretch)
-        for i, side in enumerate(SIDES):
-            link = self.tension_link(i)
-            u0.add_square(p.link_stiffness_n_m, link)
-            d0.add_square(p.link_damping_n_s_m, link)
+        rows: dict[str, list[np.ndarray]] = {"vertical": [], "catenary": []}
+        for side in (0, 1):
+            for seg in self.segments:
+                if seg.side != side:
+                    continue
+                if seg.span == "catenary":
+                    t0.add_segment(rope.mean_mass(p, l_cat, side), seg.a, seg.b, lam)
+                else:               # per unit segment mass: scaled at run time
+                    self.m_vertical[side].add_segment(1.0, seg.a, seg.b, lam)
+                rows[seg.span].append(t0.vector(seg.stretch))
+        nv = 2 * p.rope_segments
+        ncat = len(rows["catenary"])
+        links = [t0.vector(self.tension_link(i)) for i in range(2)]
+        # element stretch vectors, MuJoCo's order: vertical (left, right), catenary, links
+        self.elements = np.array(rows["vertical"] + rows["catenary"] + links)
+        self.vertical_elements = slice(0, nv)
+        self.catenary_elements = slice(nv, nv + ncat)
+        self.first_catenary_element = [nv, nv + ncat // 2]
+        self.element_side = np.array([0] * (nv // 2) + [1] * (nv // 2) +
+                                     [0] * (ncat // 2) + [1] * (ncat // 2) + [0, 1])
+        k_cat = [rope.stiffness(p, l_cat, i) for i in (0, 1)]
+        c_cat = [rope.damping(p, l_cat, i) for i in (0, 1)]
+        self.k_fixed = np.array([0.0] * nv + [k_cat[0]] * (ncat // 2) +
+                                [k_cat[1]] * (ncat // 2) + [p.link_stiffness_n_m] * 2)
+        self.c_fixed = np.array([0.0] * nv + [c_cat[0]] * (ncat // 2) +
+                                [c_cat[1]] * (ncat // 2) + [p.link_damping_n_s_m] * 2)
+        self.o_vertical = np.repeat([rope.vertical_offset(p, 0), rope.vertical_offset(p, 1)],
+                                    p.rope_segments)
+        for side in SIDES:
             d0.add_square(p.motor_damping_n_m_s_rad, {f"{side}_rotor_hinge": 1.0})
         u0.add_square(p.guide_stiffness_n_m_rad, {"skip_roll": 1.0})
         d0.add_square(p.guide_damping_n_m_s_rad, {"skip_roll": 1.0})
         d0.add_square(p.guide_viscous_n_s_m, {"skip_slide": 1.0})
         self.m0, self.k0, self.c0 = t0.hessian, u0.hessian, d0.hessian
         self.mv = [f.hessian for f in self.m_vertical]
-        self.sv = [f.hessian for f in self.s_vertical]
 
         # gravity: U_g = grad . q (linear), generalized force -grad; vertical rope per metre
         ug0 = np.zeros(self.n)
         self.ug_vertical = [np.zeros(self.n), np.zeros(self.n)]
         vec = t0.vector
-        w_cat = rope.weight(p, l_cat)
         for seg in self.segments:
             mean = 0.5 * (vec(seg.a) + vec(seg.b))
             if seg.span == "catenary":       # toward the drum is down the incline
-                ug0 += w_cat * (-s) * mean
+                ug0 += rope.weight(p, l_cat, seg.side) * (-s) * mean
             else:                            # toward the sheave is up; per unit weight
                 self.ug_vertical[seg.side] += mean
-        for side in SIDES:
+        for i, side in enumerate(SIDES):
             carriage = vec({f"{side}_carriage_slide": 1.0})
             # transverse lift of the catenary by the carriage: mean cos^2 d_s / 2
-            ug0 += rope.weight(p, p.catenary_length_m) * (1 - s * s) / 2 * carriage
+            ug0 += rope.weight(p, p.catenary_length_m, i) * (1 - s * s) / 2 * carriage
             ug0 += p.carriage_mass_kg * g * carriage
             ug0 += p.attachment_mass_kg * g * vec({f"{side}_rope_end_slide": 1.0})
         ug0 += p.skip_mass_kg * g * vec({"skip_slide": 1.0})
@@ -298,8 +325,6 @@ class OdeModel:
             cross = qf().add(1.0, {f"{side}_rotor_hinge": z},
                              {f"{side}_carriage_slide": 1.0}).hessian
             self.ema.append((rot, cross, car))
-        self.first_catenary = [vec(seg.stretch) for seg in self.segments
-                               if seg.span == "catenary" and seg.index == 0]
         self.rotor = [self.index.get(f"{side}_rotor_hinge") for side in SIDES]
         self.carriage = [self.index[f"{side}_carriage_slide"] for side in SIDES]
         self.rope_end = [self.index[f"{side}_rope_end_slide"] for side in SIDES]
@@ -322,18 +347,45 @@ class OdeModel:
             v[self.rotor[i]] = f_af3 * self.p.transmission_m_rad
         return v
 
+    def element_laws(self, l_v: Iterable[float], delta: Iterable[float] = (0.0, 0.0)
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(k, c, o) of every tension-only element (``elements`` order) for vertical rope
+        lengths ``l_v`` and extra wound rope ``delta`` (offset -delta on the drum-end catenary
+        segments)."""
+        p, n = self.p, self.p.rope_segments
+        k, c = self.k_fixed.copy(), self.c_fixed.copy()
+        o = np.zeros(len(k))
+        for i, length in enumerate(l_v):
+            l_seg = rope.segment_length(p, "vertical", length)
+            k[i * n:(i + 1) * n] = rope.stiffness(p, l_seg, i)
+            c[i * n:(i + 1) * n] = rope.damping(p, l_seg, i)
+        o[self.vertical_elements] = self.o_vertical
+        for i, d in enumerate(delta):
+            o[self.first_catenary_element[i]] = -d
+        return k, c, o
+
     def matrices(self, l_v: Iterable[float], f_af3: Iterable[float] = (1.0, 1.0),
-                 brakes: Iterable[bool] = (False, False),
-                 servo: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(M, C, K) for vertical rope lengths ``l_v``; with ``servo`` the drum's PD servo is
-        included in C and K (the closed drum loop)."""
+                 brakes: Iterable[bool] = (False, False), servo: bool = False,
+                 taut: np.ndarray | None = None, payload_kg: float = 0.0
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C, K) for vertical rope lengths ``l_v`` with the tension-only elements
+        ``taut`` (default all) carrying their stiffness and damping; with ``servo`` the
+        drum's PD servo is included in C and K (the closed drum loop)."""
         p = self.p
+        l_v = list(l_v)
         m, c, k = self.m0.copy(), self.c0.copy(), self.k0.copy()
+        ke, ce, _ = self.element_laws(l_v)
+        if taut is not None:
+            ke, ce = ke * taut, ce * taut
+        s = self.elements
+        k += (s.T * ke) @ s
+        c += (s.T * ce) @ s
+        if payload_kg:
+            m[self.skip, self.skip] += payload_kg
+            m[self.roll, self.roll] += p.skip_inertia_kg_m2 * payload_kg / p.skip_mass_kg
         for i, (length, f, brake) in enumerate(zip(l_v, f_af3, brakes, strict=True)):
             l_seg = rope.segment_length(p, "vertical", length)
-            m += rope.mean_mass(p, l_seg) * self.mv[i]
-            k += rope.stiffness(p, l_seg) * self.sv[i]
-            c += rope.damping(p, l_seg) * self.sv[i]
+            m += rope.mean_mass(p, l_seg, i) * self.mv[i]
             rot, cross, car = self.ema[i]
             pattern = f * f * rot - f * cross + car
             k += p.ema_stiffness_n_m * pattern
@@ -345,14 +397,32 @@ class OdeModel:
             c[self.drum, self.drum] += self.kv
         return m, c, k
 
-    def gravity(self, l_v: Iterable[float]) -> np.ndarray:
+    def gravity(self, l_v: Iterable[float], payload_kg: float = 0.0) -> np.ndarray:
         """Constant generalized gravity forces for vertical rope lengths ``l_v``."""
         p = self.p
         f = self.f_gravity0.copy()
         for i, length in enumerate(l_v):
-            w = rope.weight(p, rope.segment_length(p, "vertical", length))
+            w = rope.weight(p, rope.segment_length(p, "vertical", length), i)
             f += w * self.f_gravity_vertical[i]
+        if payload_kg:
+            f[self.skip] -= payload_kg * p.gravity_m_s2
         return f
+
+    def offset_force(self, l_v: Iterable[float], delta: Iterable[float],
+                     taut: np.ndarray) -> np.ndarray:
+        """Generalized force of the elements' natural-length offsets, sum taut k o s_j (from
+        1/2 k (e - o)^2)."""
+        k, _, o = self.element_laws(l_v, delta)
+        return self.elements.T @ (taut * k * o)
+
+    def element_forces(self, x: np.ndarray, l_v: Iterable[float],
+                       delta: Iterable[float] = (0.0, 0.0)) -> np.ndarray:
+        """Unclamped forces k (e - o) + c e' of every tension-only element at state ``x``
+        ([q, q', ...]), N; the element's force is max(0, this)."""
+        n = self.n
+        k, c, o = self.element_laws(l_v, delta)
+        s = self.elements
+        return k * (s @ x[:n] - o) + c * (s @ x[n:2 * n])
 
     def state_matrix(self, l_v: Iterable[float], brakes: Iterable[bool] = (True, True),
                      servo: bool = True) -> np.ndarray:
@@ -416,15 +486,19 @@ class OdePlant:
         self.dt = None                       # no fixed physics step: adaptive or exact
         self.steps_per_sample = 1
         self.x = np.zeros(self.nx)
-        self.l_v = np.full(2, p.vertical_rope_length_m)
+        self.l_v = np.array([rope.vertical_length(p, 0), rope.vertical_length(p, 1)])
+        self.payload = 0.0
+        self.taut = np.ones(len(mo.elements), dtype=bool)
+        self.mode_switches = 0               # taut/slack switches located inside intervals
         self.delta = np.zeros(2)
         self.f_af3 = np.ones(2)
         self.ema_offset = np.zeros(2)
         self.brakes = np.zeros(2, dtype=bool)
         self.efficiency = np.ones(2)
         self.hold_torque = 0.0
-        self.w = np.zeros(6)
+        self.w = np.zeros(7)                 # [1, drum ctrl, f_af1 (2), i_q* (2), guide N]
         self.w[0] = 1.0
+        self._guide = guide_law(p)
         self._dirty = True
         self._a = self._b = self._gamma = None
         self._uses = 0
@@ -441,17 +515,18 @@ class OdePlant:
         balance the screw load z F_ema."""
         mo = self.model
         _, _, k = mo.matrices(self.l_v, self.f_af3)
-        f = mo.gravity(self.l_v)
+        f = mo.gravity(self.l_v) + mo.offset_force(self.l_v, self.delta, self.taut)
         held = [mo.drum] + mo.rotor
         free = np.setdiff1d(np.arange(self.n), held)
         q = np.zeros(self.n)
         q[free] = np.linalg.solve(k[np.ix_(free, free)], f[free])
         resid = f - k @ q
+        x = np.zeros(self.nx)
+        x[:self.n] = q
+        check_taut(self.p, mo.element_forces(x, self.l_v, self.delta))
         self.hold_torque = float(-resid[mo.drum])
         current = -resid[mo.rotor] / self.p.torque_constant_n_m_a
         self._dirty = True
-        x = np.zeros(self.nx)
-        x[:self.n] = q
         return Equilibrium(q.copy(), current, self.hold_torque, self._tension(x))
 
     def reset(self, eq: Equilibrium, hold_current: bool) -> None:
@@ -461,15 +536,23 @@ class OdePlant:
         self.hold_torque = eq.drum_torque_n_m
         if hold_current:
             self.x[2 * self.n:] = eq.current_a
-            self.w[4:] = eq.current_a
+            self.w[4:6] = eq.current_a
         self._dirty = True
 
     # ---------------------------------------------------------------- accessors
     def _tension(self, x: np.ndarray) -> np.ndarray:
         n, mo, p = self.n, self.model, self.p
         q, v = x[:n], x[n:2 * n]
-        return np.array([p.link_stiffness_n_m * (lv @ q) + p.link_damping_n_s_m * (lv @ v)
-                         for lv in mo.link_vectors])
+        return np.array([max(p.link_stiffness_n_m * (lv @ q) + p.link_damping_n_s_m * (lv @ v),
+                             0.0) for lv in mo.link_vectors])
+
+    def segment_forces(self) -> np.ndarray:
+        """Forces of every tension-only element now (segments: vertical, catenary; then the
+        links), N."""
+        return np.maximum(self.model.element_forces(self.x, self.l_v, self.delta), 0.0)
+
+    def min_segment_force(self) -> float:
+        return float(self.segment_forces().min())
 
     def tension(self) -> np.ndarray:
         """Rope tensions at the links (load cells), N: k_cn stretch + c_cn rate."""
@@ -525,6 +608,10 @@ class OdePlant:
         self.set_drum_reference(drum.theta_ref[k], drum.omega_ref[k])
         self.set_vertical_lengths(drum.vertical_length[k])
         self.set_winding_offsets(drum.winding_offset[k])
+        if len(drum.payload_kg):
+            self.set_payload(drum.payload_kg[k])
+        if self._guide is not None:
+            self.w[6] = self._guide(self.x[self.n + self.model.skip])
         self.set_efficiency(faults.efficiency[k])
         self.set_brakes(faults.stuck[k] | self._brakes)
         self.set_resistance(faults.resistance[k])
@@ -567,12 +654,20 @@ class OdePlant:
             self.delta[:] = delta
             self._dirty = True
 
+    def set_payload(self, added_kg: float) -> None:
+        if added_kg != self.payload:
+            self.payload = float(added_kg)
+            self._dirty = True
+
+    def set_guide_force(self, force_n: float) -> None:
+        self.w[6] = force_n
+
     def set_drum_reference(self, theta: float, omega: float) -> None:
         self.w[1] = theta + self.model.kv / self.model.kp * omega
 
     def set_currents(self, i_cmd: np.ndarray) -> None:
         lim = self.p.current_limit_a
-        self.w[4:] = np.clip(i_cmd, -lim, lim)
+        self.w[4:6] = np.clip(i_cmd, -lim, lim)
 
     def set_efficiency(self, factor: np.ndarray) -> None:
         if np.any(factor != self.efficiency):
@@ -601,15 +696,16 @@ class OdePlant:
 
     # ---------------------------------------------------------------- dynamics
     def system(self) -> tuple[np.ndarray, np.ndarray]:
-        """(A, B) of x' = A x + B w over the current sample interval."""
+        """(A, B) of x' = A x + B w over the current sample interval, with the tension-only
+        elements in mode ``taut``."""
         if not self._dirty and self._a is not None:
             return self._a, self._b
         p, mo, n = self.p, self.model, self.n
-        m, c, k = mo.matrices(self.l_v, self.f_af3, self.brakes, servo=True)
-        f0 = mo.gravity(self.l_v)
-        k_cat = rope.stiffness(p, rope.segment_length(p, "catenary"))
+        m, c, k = mo.matrices(self.l_v, self.f_af3, self.brakes, servo=True, taut=self.taut,
+                              payload_kg=self.payload)
+        f0 = mo.gravity(self.l_v, self.payload) + mo.offset_force(self.l_v, self.delta,
+                                                                  self.taut)
         for i in range(2):
-            f0 -= k_cat * self.delta[i] * mo.first_catenary[i]      # 1/2 k (e + delta)^2
             f0 += p.ema_stiffness_n_m * self.ema_offset[i] * mo.ema_link_vector(i, self.f_af3[i])
         f0[mo.drum] += self.hold_torque
         forces = np.zeros((n, 5))     # columns: constant, drum ctrl, f_af1 (2), motor i_q (2)
@@ -618,7 +714,7 @@ class OdePlant:
         kt = p.torque_constant_n_m_a
         minv = np.linalg.inv(m)
         a = np.zeros((self.nx, self.nx))
-        b = np.zeros((self.nx, 6))
+        b = np.zeros((self.nx, 7))
         a[:n, n:2 * n] = np.eye(n)
         a[n:2 * n, :n] = -minv @ k
         a[n:2 * n, n:2 * n] = -minv @ c
@@ -629,16 +725,23 @@ class OdePlant:
             a[2 * n + i, 2 * n + i] = -1.0 / p.current_loop_time_s
             b[2 * n + i, 4 + i] = 1.0 / p.current_loop_time_s
         b[n:2 * n, :4] = minv @ forces[:, :4]
+        b[n:2 * n, 6] = minv[:, mo.skip]                            # the guide force
         self._a, self._b, self._minv = a, b, minv
         self._gamma, self._uses = None, 0
         self._dirty = False
         return a, b
 
-    def _increment(self, f: np.ndarray) -> np.ndarray:
+    def _increment(self, f: np.ndarray, span: float | None = None) -> np.ndarray:
         """x(T) - x(0) = Gamma_1 f(x(0)), Gamma_1 = integral_0^T expm(A s) ds: the exact LTI
         step in increment form, so the round-off of expm's scaling and squaring (~2^22
-        squarings for a braked rotor) multiplies the small increment, not the state."""
+        squarings for a braked rotor) multiplies the small increment, not the state. A
+        ``span`` other than the period (a piece between mode switches) is not cached."""
         nx, t = self.nx, self.period
+        if span is not None and span != t:
+            z = np.zeros((nx + 1, nx + 1))
+            z[:nx, :nx] = self._a * span
+            z[:nx, nx] = f * span
+            return scipy.linalg.expm(z)[:nx, nx]
         if self._gamma is None and self._uses > 0:      # A held for a second sample: cache
             z = np.zeros((2 * nx, 2 * nx))
             z[:nx, :nx] = self._a * t
@@ -686,14 +789,56 @@ class OdePlant:
             return "expm"
         return "Radau" if self.brakes.any() else "LSODA"
 
+    def _mode(self, x: np.ndarray) -> np.ndarray:
+        """Which tension-only elements are taut at state ``x`` (unclamped force > 0)."""
+        return self.model.element_forces(x, self.l_v, self.delta) > 0.0
+
+    def _set_mode(self, taut: np.ndarray) -> None:
+        if np.any(taut != self.taut):
+            self.taut = taut.copy()
+            self._dirty = True
+
     def advance(self) -> None:
-        """Integrate over one sample period with every input and parameter held."""
+        """Integrate over one sample period with every input and parameter held.
+
+        The tension-only ropes make the plant piecewise linear: linear while no element
+        changes between taut and slack. The interval is propagated in the mode of its start;
+        if the mode at its end differs, the first switching instant is located by bisection
+        on the propagated state (to 1e-10 of the period: each trial is the same exact or
+        solve_ivp propagation from the interval's start) and the rest of the interval is
+        propagated again from there in the new mode, until no element switches. A switch
+        and a switch back inside the same remaining piece (shorter than a sample) is not
+        seen: the MuJoCo plant resolves it at its step instead (documented limitation)."""
+        self._set_mode(self._mode(self.x))
+        t, x = 0.0, self.x
+        for _ in range(4 * len(self.taut) + 4):
+            x_end = self._propagate(x, self.period - t)
+            end_mode = self._mode(x_end)
+            if np.array_equal(end_mode, self.taut):
+                self.x = x_end
+                return
+            lo, hi = 0.0, self.period - t
+            while hi - lo > 1e-10 * self.period:
+                mid = 0.5 * (lo + hi)
+                if np.array_equal(self._mode(self._propagate(x, mid)), self.taut):
+                    lo = mid
+                else:
+                    hi = mid
+            x = self._propagate(x, hi)
+            t += hi
+            self.mode_switches += 1
+            self._set_mode(self._mode(x))
+        self.x = x_end
+
+    def _propagate(self, x0: np.ndarray, span: float) -> np.ndarray:
+        """The state ``span`` seconds after ``x0`` in the present mode, inputs held."""
+        if span <= 0:
+            return x0
         a, b = self.system()
         method = self.interval_method()
         self.methods_used.add(method)
         if method == "expm":
-            self.x = self.x + self._increment(a @ self.x + b @ self.w)
-            return
+            return x0 + self._increment(a @ x0 + b @ self.w, span)
         bw = b @ self.w
         n = self.n
         friction = self.active_friction()
@@ -719,9 +864,9 @@ class OdePlant:
         if method == "LSODA" and not callable(jac):
             const = jac
             jac = lambda t, x: const  # noqa: E731  (scipy's LSODA rejects an array jac)
-        sol = scipy.integrate.solve_ivp(fun, (0.0, self.period), self.x, method=method,
+        sol = scipy.integrate.solve_ivp(fun, (0.0, span), x0, method=method,
                                         rtol=RTOL, atol=self.atol, jac=jac)
         if not sol.success:
             raise SimulationDiverged(math.nan, f"solve_ivp ({method})", sol.message)
         self.steps_taken += sol.t.size - 1
-        self.x = sol.y[:, -1].copy()
+        return sol.y[:, -1].copy()

@@ -51,6 +51,19 @@ class PlantParams:
     rope_damping_time_s: float = _f(2e-5, "A: Kelvin-Voigt c = tau EA/l; ~1-2 % damping of the "
                                           "rig's 1-2 krad/s rope modes (wire-rope hysteresis)",
                                     strict=False)
+    rope_mass_lumping: float = _f(0.0, "A: element mass between consistent (0) and lumped (1); "
+                                       "0.5 (mixed) cancels the leading dispersion error of "
+                                       "linear elements; 0 at N = 1 is SPEC's eqs (4)-(6)",
+                                  strict=False, high=1.0)
+    rope_ea_mismatch: float = _f(0.0, "A: right rope EA = (1 + x) left EA (e.g. another rope "
+                                      "batch or wear); 0 = identical ropes",
+                                 low=-0.5, strict=False, high=0.5)
+    rope_density_mismatch: float = _f(0.0, "A: right rope mass per metre = (1 + x) left",
+                                      low=-0.5, strict=False, high=0.5)
+    rope_length_mismatch_m: float = _f(0.0, "A: the right unstretched vertical rope is this "
+                                            "much longer (cappel or splice position); "
+                                            "negative = shorter", low=-10.0, strict=False,
+                                       high=10.0)
     vertical_rope_length_m: float = _f(2.5, "A: lab headgear height above the skip at t = 0")
     catenary_length_m: float = _f(1.5, "A: drum-to-sheave span of a bench rig")
     catenary_angle_deg: float = _f(45.0, "P: theta_qx = 45 deg", high=90.0)
@@ -69,6 +82,14 @@ class PlantParams:
                                 strict=False)
     winding_noise_low_hz: float = _f(0.5, "A: lower edge of the winding noise band")
     winding_noise_high_hz: float = _f(5.0, "A: upper edge of the winding noise band")
+    drum_turns_per_layer: float = _f(0.0, "A: turns per winding layer (multi-layer Blair "
+                                          "drum); 0 = a single layer", strict=False,
+                                     high=1000.0)
+    layer_rise_m: float = _f(0.0, "A: winding-radius rise per layer, ~0.87 rope diameters "
+                                  "for close-packed layers", strict=False, high=1.0)
+    layer_phase_turns: float = _f(0.0, "A: the right compartment changes layer this many "
+                                       "turns after the left", low=-1000.0, strict=False,
+                                  high=1000.0)
     hoist_start_s: float = _f(0.5, "A: the drum starts after a short rest", strict=False)
     hoist_distance_m: float = _f(1.0, "A: skip travel of one lab run", strict=False)
     hoist_speed_m_s: float = _f(0.1, "A: lab cruise speed")
@@ -114,6 +135,17 @@ class PlantParams:
     guide_friction_n: float = _f(0.0, "A: Coulomb guide friction (off on the rig: rollers)",
                                  strict=False)
     guide_viscous_n_s_m: float = _f(2.0, "A: viscous guide drag", strict=False)
+    guide_rolling_n: float = _f(0.0, "A: rolling resistance of the roller guides (roller "
+                                     "preload x rolling coefficient, summed), N, opposing the "
+                                     "skip's motion", strict=False, high=1e6)
+    skip_drag_area_m2: float = _f(0.0, "A: aerodynamic C_d A of the conveyance in its shaft "
+                                       "compartment (blockage included), m^2; drag "
+                                       "1/2 rho_air C_d A v|v|", strict=False, high=100.0)
+    air_density_kg_m3: float = _f(1.2, "standard air; ~1.4 at 2 km depth (auto-compression)",
+                                  high=3.0)
+    adaptive_timestep: int = _i(0, "A: 1 = re-choose the MuJoCo step as the ropes' lengths "
+                                   "change (omega_max dt <= 0.25 at every sample); 0 = one "
+                                   "step for the shortest rope of the run", high=1)
     load_offset_m: float = _f(0.0, "A: e_k, lateral load offset toward the right rope",
                               low=None)
 
@@ -202,7 +234,14 @@ DEEP_SHAFT = PlantParams(
     guide_stiffness_n_m_rad=3.6e7,       # rollers k ~5e5 N/m at +-6 m
     guide_damping_n_m_s_rad=3e5,
     guide_friction_n=0.0,
-    guide_viscous_n_s_m=2e3,
+    guide_viscous_n_s_m=0.0,             # replaced by the guide law below (was 2e3: 36 kN
+                                         # at 18 m/s, 15 % of the conveyance weight)
+    guide_rolling_n=1500.0,              # 12 polyurethane rollers, ~3 kN preload each,
+                                         # rolling coefficient ~0.04
+    skip_drag_area_m2=6.0,               # C_d ~1.7 on a 2 m x 1.8 m skip section in a
+                                         # close-fitting compartment: 1.2 kN at 18 m/s
+    adaptive_timestep=1,
+    rope_mass_lumping=0.5,               # mixed mass: waves at the right speed
     load_offset_m=0.0,
 )
 
@@ -299,6 +338,11 @@ def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
                                               f"is not a whole multiple of {p.timestep_s:g} s")
     if p.timestep_s > p.control_period_s:
         raise BadInput(f"{prefix}timestep_s", "must not exceed control_period_s")
+    if p.layer_rise_m > 0 and p.drum_turns_per_layer == 0:
+        raise BadInput(f"{prefix}layer_rise_m", "needs drum_turns_per_layer > 0")
+    if p.rope_length_mismatch_m <= -p.vertical_rope_length_m:
+        raise BadInput(f"{prefix}rope_length_mismatch_m", "must be longer than "
+                                                          "-vertical_rope_length_m")
     if p.hoist_distance_m >= p.vertical_rope_length_m:
         raise BadInput(f"{prefix}hoist_distance_m", "must be shorter than "
                                                     "vertical_rope_length_m")

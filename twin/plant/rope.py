@@ -7,8 +7,25 @@ A span of length l cut into segments of length l_seg has, per segment (SI units)
 * stiffness EA / l_seg (N/m) and Kelvin-Voigt damping tau EA / l_seg (N s/m);
 * consistent (linear-shape) mass: kinetic energy rho l_seg (a^2 + a b + b^2)/6 for end
   velocities a, b, i.e. rho l_seg on the mean (a + b)/2 plus rho l_seg / 12 on the stretch
-  rate a - b (the MJCF's tendon armatures);
-* weight rho g l_seg, half carried at each end.
+  rate a - b (the MJCF's tendon armatures). ``rope_mass_lumping`` = lambda moves the stretch
+  share toward the lumped mass (rho l_seg / 4, half the segment at each end):
+  rho l_seg (1 + 2 lambda) / 12. lambda = 1/2 is the mixed (averaged lumped and consistent)
+  mass, which cancels the leading dispersion error of linear elements: consistent mass
+  makes short waves travel too fast, lumped too slow;
+* weight rho g l_seg, half carried at each end;
+* tension-only: the segment force is T = max(0, EA/l_seg (e - o) + c e') for stretch e,
+  stretch rate e' and natural-length offset o (the winding disturbance on the drum-end
+  catenary segment, a longer right rope on its vertical segments): a Kelvin-Voigt rope whose
+  force is clamped at zero, so it never pushes. A slack segment carries nothing, damping
+  included; the damping force may start a segment pulling up to tau = c/(EA/l_seg) before its
+  stretch reaches zero when it re-tightens fast (2 ms on the deep shaft, 20 us on the lab),
+  which is the clamped law's smoothing of a Kelvin-Voigt snatch (a force jump c e' at e = 0).
+  The load-cell links follow the same law.
+
+Asymmetry: the right rope's EA is (1 + ``rope_ea_mismatch``) and its mass per metre
+(1 + ``rope_density_mismatch``) times the left's; its unstretched vertical span is
+``rope_length_mismatch_m`` longer (the extra length is in the hanging rope and stays there as
+it winds).
 
 Coordinates are material displacements along the rope, positive toward the drum.
 """
@@ -17,6 +34,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
+from twin.errors import BadInput
 from twin.plant.params import PlantParams
 
 SIDES = ("left", "right")
@@ -87,34 +107,76 @@ def segments(p: PlantParams) -> list[RopeSegment]:
     return out
 
 
-def segment_length(p: PlantParams, span: str, length_m=None):
-    """Segment length of ``span`` (the vertical span at ``length_m``, default its t = 0
+def vertical_length(p: PlantParams, side: int) -> float:
+    """Unstretched vertical span of ``side`` at t = 0, m (the right one longer by
+    ``rope_length_mismatch_m``)."""
+    return p.vertical_rope_length_m + (p.rope_length_mismatch_m if side == 1 else 0.0)
+
+
+def segment_length(p: PlantParams, span: str, length_m=None, side: int = 0):
+    """Segment length of ``span`` (the vertical span at ``length_m``, default ``side``'s t = 0
     length), m; arrays broadcast."""
     if span == "catenary":
         return p.catenary_length_m / catenary_segments(p)
-    return (p.vertical_rope_length_m if length_m is None else length_m) / p.rope_segments
+    return (vertical_length(p, side) if length_m is None else length_m) / p.rope_segments
 
 
-def stiffness(p: PlantParams, l_seg):
+def ea(p: PlantParams, side=0):
+    """EA of ``side``'s rope, N (``side`` may be an array of 0/1)."""
+    if isinstance(side, int):
+        return p.rope_ea_n * (1.0 + p.rope_ea_mismatch) if side == 1 else p.rope_ea_n
+    return p.rope_ea_n * (1.0 + p.rope_ea_mismatch * side)
+
+
+def density(p: PlantParams, side=0):
+    """Mass per metre of ``side``'s rope, kg/m (``side`` may be an array of 0/1)."""
+    rho = p.rope_linear_density_kg_m
+    if isinstance(side, int):
+        return rho * (1.0 + p.rope_density_mismatch) if side == 1 else rho
+    return rho * (1.0 + p.rope_density_mismatch * side)
+
+
+def stiffness(p: PlantParams, l_seg, side=0):
     """EA / l_seg, N/m."""
-    return p.rope_ea_n / l_seg
+    return ea(p, side) / l_seg
 
 
-def damping(p: PlantParams, l_seg):
+def damping(p: PlantParams, l_seg, side=0):
     """Kelvin-Voigt damping tau EA / l_seg, N s/m."""
-    return p.rope_damping_time_s * stiffness(p, l_seg)
+    return p.rope_damping_time_s * stiffness(p, l_seg, side)
 
 
-def mean_mass(p: PlantParams, l_seg):
-    """rho l_seg: the consistent mass's share on the mean velocity (a + b)/2, kg."""
-    return p.rope_linear_density_kg_m * l_seg
+def mean_mass(p: PlantParams, l_seg, side=0):
+    """rho l_seg: the element mass's share on the mean velocity (a + b)/2, kg."""
+    return density(p, side) * l_seg
 
 
-def stretch_mass(p: PlantParams, l_seg):
-    """rho l_seg / 12: the consistent mass's share on the stretch rate a - b, kg."""
-    return p.rope_linear_density_kg_m * l_seg / 12
+def stretch_mass(p: PlantParams, l_seg, side=0):
+    """rho l_seg (1 + 2 lambda) / 12: the element mass's share on the stretch rate a - b, kg
+    (lambda = ``rope_mass_lumping``: 0 consistent, 1/2 mixed, 1 lumped)."""
+    return density(p, side) * l_seg / 12 * (1.0 + 2.0 * p.rope_mass_lumping)
 
 
-def weight(p: PlantParams, l_seg):
+def weight(p: PlantParams, l_seg, side=0):
     """rho g l_seg, N."""
-    return p.rope_linear_density_kg_m * p.gravity_m_s2 * l_seg
+    return density(p, side) * p.gravity_m_s2 * l_seg
+
+
+def vertical_offset(p: PlantParams, side: int) -> float:
+    """Natural-length offset o of each vertical segment of ``side``, m: the right rope's
+    extra length spread over its N segments."""
+    return p.rope_length_mismatch_m / p.rope_segments if side == 1 else 0.0
+
+
+def tension(k, c, stretch, rate, offset=0.0):
+    """The tension-only segment law T = max(0, k (e - o) + c e'), N; arrays broadcast."""
+    return np.maximum(k * (stretch - offset) + c * rate, 0.0)
+
+
+def check_taut(p: PlantParams, forces: np.ndarray) -> None:
+    """Refuse a static equilibrium in which a rope element would have to push."""
+    if forces.min() < -1e-9 * p.conveyance_weight_n:
+        key = "plant_overrides.rope_length_mismatch_m" if p.rope_length_mismatch_m else \
+            "plant_overrides.load_offset_m"
+        raise BadInput(key, "leaves a rope slack at rest (the static equilibrium needs a "
+                            f"push of {-forces.min():.4g} N from a rope element)")

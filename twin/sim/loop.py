@@ -27,7 +27,7 @@ from twin.errors import SimulationDiverged
 from twin.plant.base import Plant
 from twin.plant.faults import Fault, FaultSchedule
 from twin.plant.mjcf import SIDES
-from twin.plant.profile import DrumSchedule
+from twin.plant.profile import DrumSchedule, Event, Profile
 from twin.sim.rollout import FRAME_EVERY, Rollout
 
 BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
@@ -72,14 +72,15 @@ class SampledLoop:
 
     def __init__(self, plant: Plant, controller: Controller | None, faults: list[Fault],
                  duration_s: float, seed: int, meta: dict[str, Any] | None = None,
-                 telemetry_keys: dict[str, int] | None = None):
+                 telemetry_keys: dict[str, int] | None = None, profile: Profile | None = None,
+                 events: tuple[Event, ...] = ()):
         p = plant.p
         self.plant, self.controller = plant, controller
         self.period = p.control_period_s
         self.n = n = int(round(duration_s / self.period))
         times = np.arange(n) * self.period
         winding_rng, self.rng = seeded_generators(seed)
-        self.drum = DrumSchedule.build(p, times, winding_rng)
+        self.drum = DrumSchedule.build(p, times, winding_rng, profile, tuple(events))
         self.faults = FaultSchedule.build(faults, times)
         self.brakes = bool(getattr(controller, "brakes_on", False))
         eq = plant.solve_equilibrium()
@@ -93,6 +94,8 @@ class SampledLoop:
         rec.params = p
         rec.fault_injected[:] = self.faults.injected()
         rec.vertical_length_m[:] = self.drum.vertical_length
+        rec.payload_kg[:] = self.drum.payload_kg
+        self.min_force = rec.min_segment_tension_n
         rec.meta = {"preset": p.preset_name,
                     "controller": getattr(controller, "name", type(controller).__name__)
                     if controller is not None else None,
@@ -131,6 +134,7 @@ class SampledLoop:
             self.check(k, y)
             if self.noise or self.quantum:
                 y = self.corrupt(y)
+        self.min_force[k] = plant.min_segment_force()
         plant.apply(k)
         controller = self.controller
         external = self.currents is not None

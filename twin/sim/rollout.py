@@ -32,7 +32,11 @@ class Rollout:
     samples; ``telemetry`` the controller's internals by name (NaN where not written);
     ``static_tension_n`` the tensions at the initial static equilibrium; ``meta`` what ran
     (preset, controller, plant, seed, duration_s, control_period_s, timestep_s, ...);
-    ``wall_s`` the wall time of the stepping; ``params`` the parameter set.
+    ``wall_s`` the wall time of the stepping; ``params`` the parameter set;
+    ``min_segment_tension_n`` (n,) the smallest force of any tension-only rope element
+    (segments and load-cell links) at each sample (0 where something is slack; on the MuJoCo
+    plant as of the last physics step before the sample instant); ``payload_kg`` (n,) the
+    payload added by load events.
     """
 
     time_s: np.ndarray
@@ -55,6 +59,8 @@ class Rollout:
     wall_s: float = 0.0
     samples_done: int = 0
     params: Any = None               # the PlantParams the run was made with
+    min_segment_tension_n: np.ndarray | None = None   # (n,) smallest rope-element force, N
+    payload_kg: np.ndarray | None = None              # (n,) payload added by load events
 
     @property
     def samples(self) -> int:
@@ -64,7 +70,12 @@ class Rollout:
     def metrics(self) -> dict[str, float | bool]:
         """Tension-coordination metrics over the samples that ran (``run --json``'s
         ``metrics``)."""
-        return tension_metrics(self.tension_n[: self.samples_done])
+        n = self.samples_done
+        period = float(self.time_s[1] - self.time_s[0]) if len(self.time_s) > 1 else \
+            self.meta.get("control_period_s", 1e-3)
+        seg = self.min_segment_tension_n[:n] if self.min_segment_tension_n is not None \
+            else None
+        return tension_metrics(self.tension_n[:n], seg, self.static_tension_n, period)
 
     @property
     def frame_samples(self) -> np.ndarray:
@@ -84,4 +95,5 @@ class Rollout:
                    fault_injected=z2(), skip_roll_rad=np.zeros(n), skip_position_m=np.zeros(n),
                    drum_angle_rad=np.zeros(n), motor_torque_n_m=z2(), vertical_length_m=z2(),
                    frame_qpos=np.zeros((n // FRAME_EVERY + 1, ncoord)), telemetry=tel,
-                   static_tension_n=static_tension_n)
+                   static_tension_n=static_tension_n, min_segment_tension_n=np.zeros(n),
+                   payload_kg=np.zeros(n))

@@ -13,26 +13,39 @@ from twin.plant.faults import Fault
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.ode_plant import OdePlant
 from twin.plant.params import PlantParams, require_params
+from twin.plant.profile import Estop, Event, LoadChange, Profile, check_operations
 from twin.sim.loop import SampledLoop, run_loop
 from twin.sim.rollout import Rollout
 
 PLANTS = ("mujoco", "ode")
 
 
-def make_plant(p: PlantParams, plant: str = "mujoco", **options: Any) -> Plant:
-    """The MuJoCo twin (``"mujoco"``, time step from ``p``) or the analytic ODE (``"ode"``;
+def make_plant(p: PlantParams, plant: str = "mujoco", profile: Profile | None = None,
+               **options: Any) -> Plant:
+    """The MuJoCo twin (``"mujoco"``, time step from ``p`` for the shortest rope of
+    ``profile``, default the parameter set's trapezoid) or the analytic ODE (``"ode"``;
     ``method=`` as :class:`~twin.plant.ode_plant.OdePlant`)."""
     if plant == "mujoco":
-        return MujocoPlant.from_params(p)
+        if profile is None:
+            return MujocoPlant.from_params(p)
+        return MujocoPlant.from_params(p, wound_m=max(profile.travel_range_m()[1], 0.0))
     if plant == "ode":
         return OdePlant(p, **options)
     raise BadInput("plant", f"must be one of {', '.join(PLANTS)} (got {plant!r})")
 
 
 def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fault],
-              duration_s: float, seed: int, plant: str) -> list[Fault]:
+              duration_s: float, seed: int, plant: str, profile: Profile | None = None,
+              events: Iterable[Event] = ()) -> list[Fault]:
     """Refuse what cannot run, naming the field, before anything is built."""
     require_params(p)
+    if profile is not None and not isinstance(profile, Profile):
+        raise BadInput("profile", f"must be a twin.Profile (got {type(profile).__name__})")
+    if isinstance(events, Estop | LoadChange):
+        events = [events]
+    check_operations(p, Profile.from_params(p) if profile is None else profile,
+                     tuple(events), duration_s if isinstance(duration_s, int | float) and
+                     not isinstance(duration_s, bool) else None)
     if plant not in PLANTS:
         raise BadInput("plant", f"must be one of {', '.join(PLANTS)} (got {plant!r})")
     if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or \
@@ -62,10 +75,14 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
 def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
         duration_s: float = 12.0, seed: int = 0, plant: str = "mujoco",
         meta: dict[str, Any] | None = None, telemetry_keys: dict[str, int] | None = None,
+        profile: Profile | None = None, events: Iterable[Event] = (),
         **plant_options: Any) -> Rollout:
     """Run ``controller`` on a new plant for ``duration_s`` from the static equilibrium and
-    return the record. The same inputs and seed give identical results, in any thread."""
-    faults = check_run(p, controller, faults, duration_s, seed, plant)
-    loop = SampledLoop(make_plant(p, plant, **plant_options), controller, faults, duration_s,
-                       seed, meta, telemetry_keys)
+    return the record; ``profile`` (default: the parameter set's trapezoid) and ``events``
+    as ``twin.plant.profile``. The same inputs and seed give identical results, in any
+    thread."""
+    events = tuple([events] if isinstance(events, Estop | LoadChange) else events)
+    faults = check_run(p, controller, faults, duration_s, seed, plant, profile, events)
+    loop = SampledLoop(make_plant(p, plant, profile, **plant_options), controller, faults,
+                       duration_s, seed, meta, telemetry_keys, profile, events)
     return run_loop(loop)
