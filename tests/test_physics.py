@@ -183,11 +183,13 @@ def test_divergence_stops_with_time_and_quantity(lab, monkeypatch):
     from twin.errors import SimulationDiverged
     from twin.sim import runner
 
-    # bypass the time-step guard with a step past the stability limit (omega dt ~ 2.3)
+    # bypass the time-step guard with a step past the stability limit of the (two-sided)
+    # EMA screw spring, omega dt ~ 5 (a rope alone no longer blows up: once it goes slack
+    # the tension-only clamp bounds it)
     monkeypatch.setattr(runner.MujocoPlant, "from_params",
-                        classmethod(lambda cls, p, opts=FREE: cls(p, 1e-3, opts)))
+                        classmethod(lambda cls, p, opts=FREE, **kw: cls(p, 1e-3, opts)))
     undamped = lab.replace(rope_damping_time_s=0.0, link_damping_n_s_m=0.0,
-                           ema_damping_n_s_m=0.0)
+                           ema_damping_n_s_m=0.0, ema_stiffness_n_m=5e7)
     with pytest.raises(SimulationDiverged, match=r"t = \d+\.\d+ s: .*= ") as err:
         simulate(undamped, PidControl(design_model(undamped)), faults=[], duration_s=5.0)
     assert 0 < err.value.time_s < 5.0

@@ -4,6 +4,7 @@ on stderr naming the field or flag), 1 anything else (a diverged simulation incl
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from importlib import metadata
@@ -159,7 +160,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     meta = {"controller": sc.controller, "condition": condition}
     try:
         r = simulate(p, controller, faults=sc.fault_list(), duration_s=sc.duration,
-                     seed=sc.seed, plant=sc.plant, meta=meta)
+                     seed=sc.seed, plant=sc.plant, meta=meta, profile=sc.profile_obj(p),
+                     events=sc.events)
     except SimulationDiverged as e:
         if args.record and e.rollout is not None:
             from twin.io.recording import write_recording
@@ -183,6 +185,10 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"max {m['max_abs_n']:.4f} N", file=human)
     print(f"  max |dF|/F_avg   {100 * m['max_ratio']:.2f} %  "
           f"({'within' if m['within_regulation'] else 'OUTSIDE'} the 10 % band)", file=human)
+    if "min_rope_tension_n" in m:
+        print(f"  ropes            min {m['min_rope_tension_n']:.4g} N   slack "
+              f"{m['slack_s']:.3f} s   peak {m['peak_tension_n']:.4g} N   snatch factor "
+              f"{m.get('snatch_factor', math.nan):.3f}", file=human)
     print(f"  wall {summary['wall_s']:.2f} s  ({summary['realtime_factor']:.1f}x real time)",
           file=human)
     return 0

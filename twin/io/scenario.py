@@ -15,10 +15,23 @@ from twin.api import simulate
 from twin.errors import BadInput
 from twin.plant.faults import FAULT_KEYS, KINDS, Fault, condition_faults
 from twin.plant.params import PRESETS, PlantParams, preset, resolve_overrides
+from twin.plant.profile import (
+    EVENT_KINDS,
+    PROFILE_KINDS,
+    Estop,
+    Event,
+    LoadChange,
+    Profile,
+    check_operations,
+)
 from twin.sim.runner import PLANTS
 
 TOP_KEYS = {"preset", "controller", "plant", "duration", "seed", "condition",
-            "plant_overrides", "faults"}
+            "plant_overrides", "faults", "profile", "events"}
+PROFILE_KEYS = {"kind", "distance_m", "speed_m_s", "accel_m_s2", "jerk_m_s3", "start_s",
+                "dwell_s", "time_s", "position_m", "csv"}
+EVENT_KEYS = {"estop": {"kind", "time", "decel_m_s2", "delay_s"},
+              "load": {"kind", "start", "stop", "mass_kg"}}
 
 
 @dataclass(frozen=True)
@@ -43,6 +56,8 @@ class Scenario:
     condition: int | None = None            # the paper's condition, when faults come from it
     plant_overrides: dict[str, Any] = field(default_factory=dict)
     faults: tuple[Fault, ...] = ()
+    profile: dict[str, Any] | None = None   # the [profile] table (defaults from the preset)
+    events: tuple[Event, ...] = ()
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -79,23 +94,39 @@ class Scenario:
             out["faults"] = [{"actuator": f.actuator, "kind": f.kind,
                               "magnitude": f.magnitude, "start": f.start, "stop": f.stop}
                              for f in self.faults]
+        if self.profile is not None:
+            out["profile"] = dict(self.profile)
+        if self.events:
+            out["events"] = [e.to_dict() for e in self.events]
         return out
 
     def to_toml(self) -> str:
         """The scenario as a TOML file's text (round-trips through :meth:`from_toml`)."""
         d = self.to_dict()
         lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()
-                 if k not in ("plant_overrides", "faults")]
+                 if k not in ("plant_overrides", "faults", "profile", "events")]
         if "plant_overrides" in d:
             lines += ["", "[plant_overrides]"]
             lines += [f"{k} = {_toml_value(v)}" for k, v in d["plant_overrides"].items()]
+        if "profile" in d:
+            lines += ["", "[profile]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in d["profile"].items()]
         for f in d.get("faults", []):
             lines += ["", "[[faults]]"] + [f"{k} = {_toml_value(v)}" for k, v in f.items()]
+        for e in d.get("events", []):
+            lines += ["", "[[events]]"] + [f"{k} = {_toml_value(v)}" for k, v in e.items()]
         return "\n".join(lines) + "\n"
 
     # ---------------------------------------------------------------- use
     def params(self) -> PlantParams:
         return resolve_overrides(preset(self.preset), self.plant_overrides)
+
+    def profile_obj(self, p: PlantParams | None = None) -> Profile | None:
+        """The drum profile (None: the parameter set's trapezoid), keys missing from the
+        ``[profile]`` table taken from the parameter set's ``hoist_*`` fields."""
+        if self.profile is None:
+            return None
+        return build_profile(self.profile, self.params() if p is None else p)
 
     def fault_list(self) -> list[Fault]:
         faults = list(self.faults)
@@ -136,16 +167,129 @@ class Scenario:
         if round(self.duration / p.control_period_s) < 1:
             raise BadInput("duration", f"{self.duration!r} s is shorter than one control "
                                        f"period ({p.control_period_s:g} s)")
+        profile = self.profile_obj(p)
+        check_operations(p, Profile.from_params(p) if profile is None else profile,
+                         self.events, self.duration)
 
     def simulate(self, gains: Any = None):
         """Run the scenario (``twin.simulate``) and return the Rollout."""
         meta = {"condition": self.condition}
-        return simulate(self.params(), self.controller, faults=self.fault_list(),
+        p = self.params()
+        return simulate(p, self.controller, faults=self.fault_list(),
                         duration_s=self.duration, seed=self.seed, plant=self.plant,
-                        gains=gains, meta=meta)
+                        gains=gains, meta=meta, profile=self.profile_obj(p),
+                        events=self.events)
+
+
+def build_profile(table: dict[str, Any], p: PlantParams) -> Profile:
+    """A Profile from a ``[profile]`` table (checked; missing keys from ``p``'s ``hoist_*``
+    fields; ``csv`` read here)."""
+    kind = table.get("kind", "trapezoid")
+    if kind == "table":
+        extra = sorted(set(table) - {"kind", "time_s", "position_m", "csv"})
+        if extra:
+            raise BadInput(f"profile.{extra[0]}", "does not apply to kind = \"table\" (it "
+                                                  "takes time_s and position_m, or csv)")
+        if "csv" in table:
+            if "time_s" in table or "position_m" in table:
+                raise BadInput("profile.csv", "give csv or time_s and position_m, not both")
+            return Profile.from_csv(table["csv"])
+        for key in ("time_s", "position_m"):
+            if key not in table:
+                raise BadInput(f"profile.{key}", "is required for kind = \"table\"")
+        return Profile("table", time_s=tuple(table["time_s"]),
+                       position_m=tuple(table["position_m"]))
+    for key in ("time_s", "position_m", "csv"):
+        if key in table:
+            raise BadInput(f"profile.{key}", f"applies to kind = \"table\" only (kind is "
+                                             f"{kind!r})")
+    if kind == "trapezoid" and "jerk_m_s3" in table:
+        raise BadInput("profile.jerk_m_s3", "applies to kind = \"s-curve\" only")
+    dist = table.get("distance_m", p.hoist_distance_m)
+    return Profile(kind, tuple(dist) if isinstance(dist, list) else (dist,),
+                   table.get("speed_m_s", p.hoist_speed_m_s),
+                   table.get("accel_m_s2", p.hoist_accel_m_s2),
+                   table.get("jerk_m_s3", 0.5 * p.hoist_accel_m_s2),
+                   table.get("start_s", p.hoist_start_s), table.get("dwell_s", 10.0))
+
+
+def _parse_profile(raw: Any, base: Path | None) -> dict[str, Any]:
+    if not isinstance(raw, dict):
+        raise BadInput("profile", "must be a table ([profile])")
+    extra = sorted(set(raw) - PROFILE_KEYS)
+    if extra:
+        raise BadInput(f"profile.{extra[0]}", f"unknown profile key (allowed: "
+                                              f"{', '.join(sorted(PROFILE_KEYS))})")
+    out = dict(raw)
+    if "kind" in out:
+        _typed(out, "kind", str, "profile.")
+        if out["kind"] not in PROFILE_KINDS:
+            raise BadInput("profile.kind", f"must be one of {', '.join(PROFILE_KINDS)} "
+                                           f"(got {out['kind']!r})")
+    for key in ("speed_m_s", "accel_m_s2", "jerk_m_s3", "start_s", "dwell_s"):
+        if key in out:
+            out[key] = float(_typed(out, key, (int, float), "profile."))
+    if "distance_m" in out:
+        d = out["distance_m"]
+        if isinstance(d, list):
+            if not d:
+                raise BadInput("profile.distance_m", "needs at least one trip")
+            out["distance_m"] = [_item(v, f"profile.distance_m[{i}]") for i, v in enumerate(d)]
+        else:
+            out["distance_m"] = float(_typed(out, "distance_m", (int, float), "profile."))
+    for key in ("time_s", "position_m"):
+        if key in out:
+            if not isinstance(out[key], list):
+                raise BadInput(f"profile.{key}", "must be an array of numbers")
+            out[key] = [_item(v, f"profile.{key}[{i}]") for i, v in enumerate(out[key])]
+    if "csv" in out:
+        path = Path(_typed(out, "csv", str, "profile."))
+        if not path.is_absolute() and base is not None:
+            path = base / path
+        out["csv"] = str(path)
+    return out
+
+
+def _item(v: Any, key: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise BadInput(key, f"must be a number (got {v!r})")
+    return float(v)
+
+
+def _parse_events(raw: Any) -> tuple[Event, ...]:
+    if not isinstance(raw, list):
+        raise BadInput("events", "must be an array of tables ([[events]])")
+    out: list[Event] = []
+    for i, entry in enumerate(raw):
+        where = f"events[{i}]."
+        if not isinstance(entry, dict):
+            raise BadInput(f"events[{i}]", "must be a table")
+        if "kind" not in entry:
+            raise BadInput(f"{where}kind", f"is required ({' or '.join(EVENT_KINDS)})")
+        kind = _typed(entry, "kind", str, where)
+        if kind not in EVENT_KINDS:
+            raise BadInput(f"{where}kind", f"must be one of {', '.join(EVENT_KINDS)} "
+                                           f"(got {kind!r})")
+        allowed = EVENT_KEYS[kind]
+        extra = sorted(set(entry) - allowed)
+        if extra:
+            raise BadInput(f"{where}{extra[0]}", f"unknown {kind} event key (allowed: "
+                                                 f"{', '.join(sorted(allowed))})")
+        required = allowed - {"kind", "delay_s"}
+        missing = sorted(required - set(entry))
+        if missing:
+            raise BadInput(f"{where}{missing[0]}", "is required")
+        v = {k: float(_typed(entry, k, (int, float), where)) for k in allowed - {"kind"}
+             if k in entry}
+        e: Event = Estop(**v) if kind == "estop" else LoadChange(**v)
+        e.check(f"events[{i}]")
+        out.append(e)
+    return tuple(out)
 
 
 def _toml_value(v: Any) -> str:
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -166,8 +310,9 @@ def _typed(table: dict, key: str, kind: type | tuple, where: str) -> Any:
     return value
 
 
-def parse(data: dict[str, Any]) -> Scenario:
-    """A Scenario from its TOML table form (types and keys checked; ranges by validate)."""
+def parse(data: dict[str, Any], base: Path | None = None) -> Scenario:
+    """A Scenario from its TOML table form (types and keys checked; ranges by validate);
+    a relative ``profile.csv`` is resolved against ``base`` (the scenario file's folder)."""
     if not isinstance(data, dict):
         raise BadInput("scenario", f"must be a table (got {type(data).__name__})")
     unknown = sorted(set(data) - TOP_KEYS)
@@ -213,6 +358,10 @@ def parse(data: dict[str, Any]) -> Scenario:
             raise BadInput(f"faults[{i}]" + e.field.removeprefix("fault"),
                            str(e).split(": ", 1)[1]) from None
     kw["faults"] = tuple(faults)
+    if "profile" in data:
+        kw["profile"] = _parse_profile(data["profile"], base)
+    if "events" in data:
+        kw["events"] = _parse_events(data["events"])
     return Scenario(**kw)
 
 
@@ -231,4 +380,4 @@ def load(path: str | Path | None) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise BadInput("--scenario", f"{path} is not valid TOML: {e}") from None
-    return parse(data)
+    return parse(data, path.parent)

@@ -208,7 +208,8 @@ class MujocoPlant:
         self.rope_forces = slice(first, int(self.link_force[-1]) + 1)
         self.guide_drag = _id(m, T.mjOBJ_ACTUATOR, "skip_guide_drag")
         self.skip_body = _id(m, T.mjOBJ_BODY, "skip")
-        self.skip_dof = m.jnt_dofadr[_id(m, T.mjOBJ_JOINT, "skip_slide")]
+        self.skip_dof = m.jnt_dofadr[_id(m, T.mjOBJ_JOINT, "skip_slide")]   # roll: + 1
+        self._skip_m0 = m.dof_M0[self.skip_dof:self.skip_dof + 2].copy()
         self.ema_link = np.array([_id(m, T.mjOBJ_TENDON, f"{s}_ema_link") for s in SIDES])
         self.sensor0 = m.sensor_adr[_id(m, T.mjOBJ_SENSOR, "left_tension_sensor_stretch")]
         self.has_rotors = not opts.rotors_held
@@ -258,7 +259,9 @@ class MujocoPlant:
         self._cat_drum = tuple(int(i) for i in self.cat_drum_force)
         self._cat_k = np.array([rope.stiffness(p, rope.segment_length(p, "catenary"), i)
                                 for i in range(2)])
-        self._rope_force = self.data.actuator_force[self.rope_forces]           # a view
+        self._rope_bias = m.actuator_biasprm[self.rope_forces, :3]              # views
+        self._rope_len = self.data.actuator_length[self.rope_forces]
+        self._rope_vel = self.data.actuator_velocity[self.rope_forces]
         self._link_kc = (p.link_stiffness_n_m, p.link_damping_n_s_m)
         self._qvel = self.data.qvel
         self._steps: list[int] | None = None      # per-sample physics steps (adaptive dt)
@@ -397,12 +400,16 @@ class MujocoPlant:
 
     def segment_forces(self) -> np.ndarray:
         """Forces of every tension-only element (rope segments: vertical, catenary; then the
-        links), N, as of the last physics step (a view)."""
-        return self._rope_force
+        links) at the present state, N: the clamped affine law of each element from the
+        actuator lengths and velocities (current after the position and velocity stages,
+        so also inside the control callback, before MuJoCo computes ``actuator_force``)."""
+        b, ln, vel = self._rope_bias, self._rope_len, self._rope_vel
+        return np.maximum(b[:, 0] + b[:, 1] * ln + b[:, 2] * vel, 0.0)
 
     def min_segment_force(self) -> float:
-        """The smallest element force of the last physics step, N (0 = something is slack)."""
-        return float(self._rope_force.min())
+        """The smallest element force at the present state, N (0 = something is slack)."""
+        b, ln, vel = self._rope_bias, self._rope_len, self._rope_vel
+        return max(float((b[:, 0] + b[:, 1] * ln + b[:, 2] * vel).min()), 0.0)
 
     def skip_position(self) -> float:
         return float(self.data.qpos[self.skip_qpos])
@@ -486,11 +493,16 @@ class MujocoPlant:
         self.data.ctrl[self.fault_torque] = -torque
 
     def set_payload(self, added_kg: float) -> None:
-        """Payload added to the conveyance, kg: its mass and (in proportion) inertia."""
+        """Payload added to the conveyance, kg: its mass and (in proportion) inertia. The
+        skip is a "simple" body for MuJoCo, whose mass-matrix diagonal comes from
+        ``dof_M0`` (set at compile time, not from ``body_mass``): both are written."""
         p, m = self.p, self.model
         mass = p.skip_mass_kg + added_kg
         m.body_mass[self.skip_body] = mass
         m.body_inertia[self.skip_body] = p.skip_inertia_kg_m2 * mass / p.skip_mass_kg
+        m.dof_M0[self.skip_dof] = self._skip_m0[0] + added_kg
+        m.dof_M0[self.skip_dof + 1] = self._skip_m0[1] + \
+            p.skip_inertia_kg_m2 * added_kg / p.skip_mass_kg
 
     def set_guide_force(self, force_n: float) -> None:
         """Guide and aerodynamic drag on the conveyance, N (up positive)."""

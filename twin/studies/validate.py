@@ -19,7 +19,14 @@ f. (when the preset has drivetrain friction) open-loop stick-slip: a sine curren
    above breakaway on the left EMA, drum at rest: the tension difference. This is the regime
    the friction closed loop lives in (currents held at breakaway between slips), compared
    trace by trace.
-Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
+g. slack and snatch: an emergency stop hard enough (lab 30 m/s^2, deep shaft 8 m/s^2) that
+   the ropes go slack and snatch: both load-cell tensions, and the slack times;
+h. an emergency stop at full speed (lab 0.5 m/s^2 after 50 ms, deep shaft 2.5 m/s^2 after
+   0.2 s): both tensions;
+i. loading: a quarter of the conveyance's mass added over 0.5 s (deep shaft 5 s), drum at
+   rest: both tensions;
+j. a lowering trip (the preset's trapezoid, negative distance): both tensions.
+Cases b, c, d and g-j run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
 braked rotors carry it no load anyway). The closed loop with friction is checked over seeds
 instead (an ODE run with friction takes ~12 s; tests/test_ode.py, README): AFODST with the
 stored gains on condition 2, lab preset as it is: ODE / MJCF mean rms over 64 seeds 1.061 at
@@ -47,6 +54,7 @@ from twin.plant import modes, ode_plant
 from twin.plant.faults import condition_faults
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.params import PlantParams, design_model, preset
+from twin.plant.profile import Estop, LoadChange, Profile
 from twin.sim.rollout import Rollout
 from twin.sim.runner import run
 
@@ -248,6 +256,89 @@ def case_stick_slip(p: PlantParams) -> dict[str, Any]:
                  mujoco_rms_n=mj.metrics()["rms_n"], ode_rms_n=od.metrics()["rms_n"])
 
 
+# Operations cases (g-j): the same schedules on both plants, brakes on (``none``), drivetrain
+# friction off (the braked rotors carry it no load), seed 0. Per preset: the hoisting cruise
+# instant of the emergency stops and the loading payload.
+OPS = {"lab": {"stop_at_s": 3.0, "slack_decel": 30.0, "decel": 0.5, "delay": 0.05,
+               "load_s": 0.5, "after_s": 1.0},
+       "deep-shaft": {"stop_at_s": 25.0, "slack_decel": 8.0, "decel": 2.5, "delay": 0.2,
+                      "load_s": 5.0, "after_s": 6.0}}
+
+
+def _ops_compare(p: PlantParams, name: str, quantity: str, duration: float,
+                 profile: Profile | None, events: tuple, tolerance: float, reason: str,
+                 need_slack: bool = False) -> dict[str, Any]:
+    p = _without_drivetrain_friction(p)
+    mj = run(p, NoControl(), [], duration, 0, profile=profile, events=events)
+    od = run(p, NoControl(), [], duration, 0, plant="ode", profile=profile, events=events)
+    n = mj.samples_done
+    err = max(nrmse(mj.tension_n[:n, i], od.tension_n[:n, i]) for i in range(2))
+    m_mj, m_od = mj.metrics(), od.metrics()
+    extra = {"mujoco_slack_s": m_mj["slack_s"], "ode_slack_s": m_od["slack_s"],
+             "mujoco_peak_n": m_mj["peak_tension_n"], "ode_peak_n": m_od["peak_tension_n"],
+             "mujoco_min_rope_n": m_mj["min_rope_tension_n"],
+             "ode_min_rope_n": m_od["min_rope_tension_n"]}
+    if need_slack:
+        # the case must exercise slack in both, and the slack times must agree
+        slack = (m_mj["slack_s"], m_od["slack_s"])
+        if min(slack) <= 0:
+            err = math.inf
+        else:
+            err = max(err, abs(slack[0] / slack[1] - 1) * tolerance / SLACK_TOLERANCE)
+    return _case(name, quantity, err, tolerance, reason, **extra)
+
+
+SLACK_TOLERANCE = 0.05          # case g: relative slack-time difference allowed
+
+
+def case_slack_snatch(p: PlantParams, preset_name: str) -> dict[str, Any]:
+    o = OPS[preset_name]
+    stop = Estop(time=o["stop_at_s"], decel_m_s2=o["slack_decel"], delay_s=0.0)
+    return _ops_compare(
+        p, f"g. slack and snatch: emergency stop at {o['slack_decel']:g} m/s^2 hoisting",
+        "F_cn(1), F_cn(2) through the stop, slack and re-tightening, NRMSE over the ODE "
+        f"trace's range (the larger side); slack times within {SLACK_TOLERANCE:.0%}",
+        o["stop_at_s"] + o["after_s"], None, (stop,), 0.03,
+        "3 %: the same clamped law; the ODE locates each taut/slack switch inside its "
+        "interval, MuJoCo acts on it at its step: a first-order step error at the switches "
+        "(lab, measured: 2.1 % at the default step, 1.7 / 0.98 / 0.64 % at 1/2, 1/4, 1/8 of "
+        "it)",
+        need_slack=True)
+
+
+def case_estop(p: PlantParams, preset_name: str) -> dict[str, Any]:
+    o = OPS[preset_name]
+    stop = Estop(time=o["stop_at_s"], decel_m_s2=o["decel"], delay_s=o["delay"])
+    return _ops_compare(
+        p, f"h. emergency stop at {o['decel']:g} m/s^2 after {o['delay']:g} s, hoisting",
+        "F_cn(1), F_cn(2) through the stop, NRMSE over the ODE trace's range (larger side)",
+        o["stop_at_s"] + o["after_s"], None, (stop,), 0.01,
+        "1 %: same schedules; MuJoCo's step error and its one-step lag of the rope-length "
+        "updates remain (as case c)")
+
+
+def case_load_change(p: PlantParams, preset_name: str) -> dict[str, Any]:
+    o = OPS[preset_name]
+    rest = Profile.from_params(p.replace(hoist_distance_m=0.0))
+    mass = 0.25 * p.skip_mass_kg
+    load = LoadChange(start=0.1, stop=0.1 + o["load_s"], mass_kg=mass)
+    return _ops_compare(
+        p, f"i. loading {mass:.4g} kg over {o['load_s']:g} s, drum at rest",
+        "F_cn(1), F_cn(2), NRMSE over the ODE trace's range (larger side)",
+        0.1 + o["load_s"] + o["after_s"], rest, (load,), 0.01,
+        "1 %: the same mass, inertia and weight schedule; MuJoCo's step error remains")
+
+
+def case_lowering(p: PlantParams) -> dict[str, Any]:
+    down = dataclasses.replace(Profile.from_params(p), distance_m=(-p.hoist_distance_m,))
+    duration = min(RUN_S, down.end_s() + 0.5)
+    return _ops_compare(
+        p, "j. lowering trip, brakes on", f"F_cn(1), F_cn(2) over {duration:g} s of a "
+        f"{p.hoist_distance_m:g} m lowering trapezoid, NRMSE over the ODE trace's range",
+        duration, down, (), 0.01,
+        "1 %: as case c, paying rope out: the vertical segments lengthen")
+
+
 def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = print,
                    friction_case: bool = True) -> dict[str, Any]:
     """All cases on ``preset_name`` with one rope segment; prints a table as it goes.
@@ -259,7 +350,9 @@ def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = p
     cases: list[dict[str, Any]] = []
     steps: list[Callable[[], list[dict[str, Any]] | dict[str, Any]]] = [
         lambda: case_static(p), lambda: case_current_step(p), lambda: case_hoisting(p),
-        lambda: case_closed_loop(p, preset_name=preset_name), lambda: case_modes(p)]
+        lambda: case_closed_loop(p, preset_name=preset_name), lambda: case_modes(p),
+        lambda: case_slack_snatch(p, preset_name), lambda: case_estop(p, preset_name),
+        lambda: case_load_change(p, preset_name), lambda: case_lowering(p)]
     if friction_case and getattr(p, "drivetrain_friction_n_m", 0.0) > 0:
         steps.append(lambda: case_stick_slip(p))
     for step in steps:
