@@ -1,6 +1,6 @@
 <mujoco model="blair_hoist">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="0.000125" integrator="implicitfast" gravity="0 0 -9.8100000000000005">
+  <option timestep="0.00016666666666666666" integrator="implicitfast" gravity="0 0 -9.8100000000000005">
     <flag contact="disable"/>
   </option>
   <default>
@@ -95,7 +95,7 @@
       </body>
     </body>
     <body name="left_rotor" pos="-0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="left_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00033333333333333332 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="left_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>
@@ -175,50 +175,50 @@
       </body>
     </body>
     <body name="right_rotor" pos="0.29999999999999999 2.8500000000000001 1490.0250000000001">
-      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00025000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
+      <joint name="right_rotor_hinge" type="hinge" axis="0 0 1" damping="0.050000000000000003" frictionloss="2" solreffriction="0.00033333333333333332 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <inertial pos="0 0 0" mass="1" diaginertia="0.050000000000000003 0.050000000000000003 0.050000000000000003"/>
       <geom name="right_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" size="1.71 1.71"/>
     </body>
     <body name="skip" pos="0 0 0">
-      <joint name="skip_slide" type="slide" axis="0 0 1" damping="2000" frictionloss="0"/>
+      <joint name="skip_slide" type="slide" axis="0 0 1" damping="0" frictionloss="0"/>
       <joint name="skip_roll" type="hinge" axis="0 -1 0" stiffness="36000000" damping="300000"/>
       <inertial pos="0 0 0" mass="25000" diaginertia="480000 480000 480000"/>
       <geom name="skip_body" type="box" material="skip" pos="0 0 -0.54000000000000004" size="0.54000000000000004 0.29999999999999999 0.54000000000000004"/>
     </body>
   </worldbody>
   <tendon>
-    <fixed name="left_vertical_segment0" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_sheave_hinge" coef="2.8500000000000001"/><joint joint="left_carriage_slide" coef="1"/><joint joint="left_vertical_node1_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment1" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node1_slide" coef="1"/><joint joint="left_vertical_node2_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment2" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node2_slide" coef="1"/><joint joint="left_vertical_node3_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment3" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node3_slide" coef="1"/><joint joint="left_vertical_node4_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment4" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node4_slide" coef="1"/><joint joint="left_vertical_node5_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment5" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node5_slide" coef="1"/><joint joint="left_vertical_node6_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment6" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node6_slide" coef="1"/><joint joint="left_vertical_node7_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment7" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node7_slide" coef="1"/><joint joint="left_vertical_node8_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment8" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node8_slide" coef="1"/><joint joint="left_vertical_node9_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment9" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node9_slide" coef="1"/><joint joint="left_vertical_node10_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment10" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node10_slide" coef="1"/><joint joint="left_vertical_node11_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment11" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node11_slide" coef="1"/><joint joint="left_vertical_node12_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment12" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node12_slide" coef="1"/><joint joint="left_vertical_node13_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment13" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node13_slide" coef="1"/><joint joint="left_vertical_node14_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment14" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node14_slide" coef="1"/><joint joint="left_vertical_node15_slide" coef="-1"/></fixed>
-    <fixed name="left_vertical_segment15" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="left_vertical_node15_slide" coef="1"/><joint joint="left_rope_end_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment0" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_sheave_hinge" coef="2.8500000000000001"/><joint joint="right_carriage_slide" coef="1"/><joint joint="right_vertical_node1_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment1" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node1_slide" coef="1"/><joint joint="right_vertical_node2_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment2" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node2_slide" coef="1"/><joint joint="right_vertical_node3_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment3" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node3_slide" coef="1"/><joint joint="right_vertical_node4_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment4" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node4_slide" coef="1"/><joint joint="right_vertical_node5_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment5" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node5_slide" coef="1"/><joint joint="right_vertical_node6_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment6" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node6_slide" coef="1"/><joint joint="right_vertical_node7_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment7" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node7_slide" coef="1"/><joint joint="right_vertical_node8_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment8" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node8_slide" coef="1"/><joint joint="right_vertical_node9_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment9" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node9_slide" coef="1"/><joint joint="right_vertical_node10_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment10" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node10_slide" coef="1"/><joint joint="right_vertical_node11_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment11" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node11_slide" coef="1"/><joint joint="right_vertical_node12_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment12" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node12_slide" coef="1"/><joint joint="right_vertical_node13_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment13" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node13_slide" coef="1"/><joint joint="right_vertical_node14_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment14" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node14_slide" coef="1"/><joint joint="right_vertical_node15_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment15" stiffness="928000" damping="1856" springlength="0" armature="58.59375"><joint joint="right_vertical_node15_slide" coef="1"/><joint joint="right_rope_end_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment0" armature="117.1875"><joint joint="left_sheave_hinge" coef="2.8500000000000001"/><joint joint="left_carriage_slide" coef="1"/><joint joint="left_vertical_node1_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment1" armature="117.1875"><joint joint="left_vertical_node1_slide" coef="1"/><joint joint="left_vertical_node2_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment2" armature="117.1875"><joint joint="left_vertical_node2_slide" coef="1"/><joint joint="left_vertical_node3_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment3" armature="117.1875"><joint joint="left_vertical_node3_slide" coef="1"/><joint joint="left_vertical_node4_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment4" armature="117.1875"><joint joint="left_vertical_node4_slide" coef="1"/><joint joint="left_vertical_node5_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment5" armature="117.1875"><joint joint="left_vertical_node5_slide" coef="1"/><joint joint="left_vertical_node6_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment6" armature="117.1875"><joint joint="left_vertical_node6_slide" coef="1"/><joint joint="left_vertical_node7_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment7" armature="117.1875"><joint joint="left_vertical_node7_slide" coef="1"/><joint joint="left_vertical_node8_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment8" armature="117.1875"><joint joint="left_vertical_node8_slide" coef="1"/><joint joint="left_vertical_node9_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment9" armature="117.1875"><joint joint="left_vertical_node9_slide" coef="1"/><joint joint="left_vertical_node10_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment10" armature="117.1875"><joint joint="left_vertical_node10_slide" coef="1"/><joint joint="left_vertical_node11_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment11" armature="117.1875"><joint joint="left_vertical_node11_slide" coef="1"/><joint joint="left_vertical_node12_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment12" armature="117.1875"><joint joint="left_vertical_node12_slide" coef="1"/><joint joint="left_vertical_node13_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment13" armature="117.1875"><joint joint="left_vertical_node13_slide" coef="1"/><joint joint="left_vertical_node14_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment14" armature="117.1875"><joint joint="left_vertical_node14_slide" coef="1"/><joint joint="left_vertical_node15_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment15" armature="117.1875"><joint joint="left_vertical_node15_slide" coef="1"/><joint joint="left_rope_end_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment0" armature="117.1875"><joint joint="right_sheave_hinge" coef="2.8500000000000001"/><joint joint="right_carriage_slide" coef="1"/><joint joint="right_vertical_node1_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment1" armature="117.1875"><joint joint="right_vertical_node1_slide" coef="1"/><joint joint="right_vertical_node2_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment2" armature="117.1875"><joint joint="right_vertical_node2_slide" coef="1"/><joint joint="right_vertical_node3_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment3" armature="117.1875"><joint joint="right_vertical_node3_slide" coef="1"/><joint joint="right_vertical_node4_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment4" armature="117.1875"><joint joint="right_vertical_node4_slide" coef="1"/><joint joint="right_vertical_node5_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment5" armature="117.1875"><joint joint="right_vertical_node5_slide" coef="1"/><joint joint="right_vertical_node6_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment6" armature="117.1875"><joint joint="right_vertical_node6_slide" coef="1"/><joint joint="right_vertical_node7_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment7" armature="117.1875"><joint joint="right_vertical_node7_slide" coef="1"/><joint joint="right_vertical_node8_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment8" armature="117.1875"><joint joint="right_vertical_node8_slide" coef="1"/><joint joint="right_vertical_node9_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment9" armature="117.1875"><joint joint="right_vertical_node9_slide" coef="1"/><joint joint="right_vertical_node10_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment10" armature="117.1875"><joint joint="right_vertical_node10_slide" coef="1"/><joint joint="right_vertical_node11_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment11" armature="117.1875"><joint joint="right_vertical_node11_slide" coef="1"/><joint joint="right_vertical_node12_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment12" armature="117.1875"><joint joint="right_vertical_node12_slide" coef="1"/><joint joint="right_vertical_node13_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment13" armature="117.1875"><joint joint="right_vertical_node13_slide" coef="1"/><joint joint="right_vertical_node14_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment14" armature="117.1875"><joint joint="right_vertical_node14_slide" coef="1"/><joint joint="right_vertical_node15_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment15" armature="117.1875"><joint joint="right_vertical_node15_slide" coef="1"/><joint joint="right_rope_end_slide" coef="-1"/></fixed>
     <fixed name="left_vertical_segment0_mass" armature="703.125"><joint joint="left_sheave_hinge" coef="1.425"/><joint joint="left_carriage_slide" coef="0.5"/><joint joint="left_vertical_node1_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment1_mass" armature="703.125"><joint joint="left_vertical_node1_slide" coef="0.5"/><joint joint="left_vertical_node2_slide" coef="0.5"/></fixed>
     <fixed name="left_vertical_segment2_mass" armature="703.125"><joint joint="left_vertical_node2_slide" coef="0.5"/><joint joint="left_vertical_node3_slide" coef="0.5"/></fixed>
@@ -251,21 +251,21 @@
     <fixed name="right_vertical_segment13_mass" armature="703.125"><joint joint="right_vertical_node13_slide" coef="0.5"/><joint joint="right_vertical_node14_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment14_mass" armature="703.125"><joint joint="right_vertical_node14_slide" coef="0.5"/><joint joint="right_vertical_node15_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment15_mass" armature="703.125"><joint joint="right_vertical_node15_slide" coef="0.5"/><joint joint="right_rope_end_slide" coef="0.5"/></fixed>
-    <fixed name="left_catenary_segment0" stiffness="1160000" damping="2320" springlength="0" armature="46.875"><joint joint="drum_hinge" coef="3.5499999999999998"/><joint joint="left_sheave_hinge" coef="-2.8500000000000001"/><joint joint="left_carriage_slide" coef="0.70710678118654746"/></fixed>
-    <fixed name="right_catenary_segment0" stiffness="1160000" damping="2320" springlength="0" armature="46.875"><joint joint="drum_hinge" coef="3.5507099999999996"/><joint joint="right_sheave_hinge" coef="-2.8500000000000001"/><joint joint="right_carriage_slide" coef="0.70710678118654746"/></fixed>
+    <fixed name="left_catenary_segment0" armature="93.75"><joint joint="drum_hinge" coef="3.5499999999999998"/><joint joint="left_sheave_hinge" coef="-2.8500000000000001"/><joint joint="left_carriage_slide" coef="0.70710678118654746"/></fixed>
+    <fixed name="right_catenary_segment0" armature="93.75"><joint joint="drum_hinge" coef="3.5507099999999996"/><joint joint="right_sheave_hinge" coef="-2.8500000000000001"/><joint joint="right_carriage_slide" coef="0.70710678118654746"/></fixed>
     <fixed name="left_catenary_segment0_mass" armature="562.5"><joint joint="drum_hinge" coef="1.7749999999999999"/><joint joint="left_sheave_hinge" coef="1.425"/><joint joint="left_carriage_slide" coef="-0.35355339059327373"/></fixed>
     <fixed name="right_catenary_segment0_mass" armature="562.5"><joint joint="drum_hinge" coef="1.7753549999999998"/><joint joint="right_sheave_hinge" coef="1.425"/><joint joint="right_carriage_slide" coef="-0.35355339059327373"/></fixed>
-    <fixed name="left_tension_link" stiffness="100000000" damping="22000" springlength="0"><joint joint="left_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="0.29999999999999999"/></fixed>
+    <fixed name="left_tension_link" ><joint joint="left_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="0.29999999999999999"/></fixed>
     <fixed name="left_ema_link" stiffness="200000000" damping="220000" springlength="0"><joint joint="left_rotor_hinge" coef="6.3661977236758148e-05"/><joint joint="left_carriage_slide" coef="-1"/></fixed>
-    <fixed name="left_static_weight" ><joint joint="drum_hinge" coef="6925.878902309656"/><joint joint="left_sheave_hinge" coef="5560.2126398824003"/><joint joint="left_carriage_slide" coef="-2759.0625"/><joint joint="left_rope_end_slide" coef="-4905"/></fixed>
+    <fixed name="left_static_weight" ><joint joint="drum_hinge" coef="6925.8789023096551"/><joint joint="left_sheave_hinge" coef="5560.2126398823993"/><joint joint="left_carriage_slide" coef="-2759.0625"/><joint joint="left_rope_end_slide" coef="-4905"/></fixed>
     <fixed name="left_vertical_rope_weight" ><joint joint="left_sheave_hinge" coef="-1.425"/><joint joint="left_carriage_slide" coef="-0.5"/><joint joint="left_vertical_node1_slide" coef="-1"/><joint joint="left_vertical_node2_slide" coef="-1"/><joint joint="left_vertical_node3_slide" coef="-1"/><joint joint="left_vertical_node4_slide" coef="-1"/><joint joint="left_vertical_node5_slide" coef="-1"/><joint joint="left_vertical_node6_slide" coef="-1"/><joint joint="left_vertical_node7_slide" coef="-1"/><joint joint="left_vertical_node8_slide" coef="-1"/><joint joint="left_vertical_node9_slide" coef="-1"/><joint joint="left_vertical_node10_slide" coef="-1"/><joint joint="left_vertical_node11_slide" coef="-1"/><joint joint="left_vertical_node12_slide" coef="-1"/><joint joint="left_vertical_node13_slide" coef="-1"/><joint joint="left_vertical_node14_slide" coef="-1"/><joint joint="left_vertical_node15_slide" coef="-1"/><joint joint="left_rope_end_slide" coef="-0.5"/></fixed>
-    <fixed name="right_tension_link" stiffness="100000000" damping="22000" springlength="0"><joint joint="right_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="-0.29999999999999999"/></fixed>
+    <fixed name="right_tension_link" ><joint joint="right_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="-0.29999999999999999"/></fixed>
     <fixed name="right_ema_link" stiffness="200000000" damping="220000" springlength="0"><joint joint="right_rotor_hinge" coef="6.3661977236758148e-05"/><joint joint="right_carriage_slide" coef="-1"/></fixed>
-    <fixed name="right_static_weight" ><joint joint="drum_hinge" coef="6927.2640780901174"/><joint joint="right_sheave_hinge" coef="5560.2126398824003"/><joint joint="right_carriage_slide" coef="-2759.0625"/><joint joint="right_rope_end_slide" coef="-4905"/></fixed>
+    <fixed name="right_static_weight" ><joint joint="drum_hinge" coef="6927.2640780901165"/><joint joint="right_sheave_hinge" coef="5560.2126398823993"/><joint joint="right_carriage_slide" coef="-2759.0625"/><joint joint="right_rope_end_slide" coef="-4905"/></fixed>
     <fixed name="right_vertical_rope_weight" ><joint joint="right_sheave_hinge" coef="-1.425"/><joint joint="right_carriage_slide" coef="-0.5"/><joint joint="right_vertical_node1_slide" coef="-1"/><joint joint="right_vertical_node2_slide" coef="-1"/><joint joint="right_vertical_node3_slide" coef="-1"/><joint joint="right_vertical_node4_slide" coef="-1"/><joint joint="right_vertical_node5_slide" coef="-1"/><joint joint="right_vertical_node6_slide" coef="-1"/><joint joint="right_vertical_node7_slide" coef="-1"/><joint joint="right_vertical_node8_slide" coef="-1"/><joint joint="right_vertical_node9_slide" coef="-1"/><joint joint="right_vertical_node10_slide" coef="-1"/><joint joint="right_vertical_node11_slide" coef="-1"/><joint joint="right_vertical_node12_slide" coef="-1"/><joint joint="right_vertical_node13_slide" coef="-1"/><joint joint="right_vertical_node14_slide" coef="-1"/><joint joint="right_vertical_node15_slide" coef="-1"/><joint joint="right_rope_end_slide" coef="-0.5"/></fixed>
   </tendon>
   <actuator>
-    <general name="drum_servo" joint="drum_hinge" gainprm="157913670.41742972" biastype="affine" biasprm="1661499.3677142637 -157913670.41742972 -17592918.86010284"/>
+    <general name="drum_servo" joint="drum_hinge" gainprm="157913670.41742972" biastype="affine" biasprm="1661499.367714264 -157913670.41742972 -17592918.86010284"/>
     <general name="left_ema_motor" joint="left_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
     <general name="right_ema_motor" joint="right_rotor_hinge" gear="6" dyntype="filterexact" actearly="true" dynprm="0.001" gainprm="1" ctrllimited="true" ctrlrange="-80 80"/>
     <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
@@ -275,6 +275,43 @@
     <general name="left_vertical_rope_weight" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
     <general name="right_vertical_rope_weight" tendon="right_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="6897.65625 0 0"/>
     <general name="skip_load_offset" joint="skip_roll" gainprm="0" biastype="affine" biasprm="-0 0 0"/>
+    <motor name="skip_guide_drag" joint="skip_slide" gear="1" group="4"/>
+    <general name="left_vertical_segment0_force" tendon="left_vertical_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment1_force" tendon="left_vertical_segment1" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment2_force" tendon="left_vertical_segment2" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment3_force" tendon="left_vertical_segment3" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment4_force" tendon="left_vertical_segment4" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment5_force" tendon="left_vertical_segment5" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment6_force" tendon="left_vertical_segment6" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment7_force" tendon="left_vertical_segment7" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment8_force" tendon="left_vertical_segment8" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment9_force" tendon="left_vertical_segment9" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment10_force" tendon="left_vertical_segment10" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment11_force" tendon="left_vertical_segment11" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment12_force" tendon="left_vertical_segment12" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment13_force" tendon="left_vertical_segment13" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment14_force" tendon="left_vertical_segment14" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_vertical_segment15_force" tendon="left_vertical_segment15" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment0_force" tendon="right_vertical_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment1_force" tendon="right_vertical_segment1" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment2_force" tendon="right_vertical_segment2" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment3_force" tendon="right_vertical_segment3" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment4_force" tendon="right_vertical_segment4" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment5_force" tendon="right_vertical_segment5" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment6_force" tendon="right_vertical_segment6" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment7_force" tendon="right_vertical_segment7" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment8_force" tendon="right_vertical_segment8" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment9_force" tendon="right_vertical_segment9" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment10_force" tendon="right_vertical_segment10" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment11_force" tendon="right_vertical_segment11" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment12_force" tendon="right_vertical_segment12" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment13_force" tendon="right_vertical_segment13" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment14_force" tendon="right_vertical_segment14" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment15_force" tendon="right_vertical_segment15" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -928000 -1856" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_catenary_segment0_force" tendon="left_catenary_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -1160000 -2320" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_catenary_segment0_force" tendon="right_catenary_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -1160000 -2320" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_tension_link_force" tendon="left_tension_link" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -100000000 -22000" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_tension_link_force" tendon="right_tension_link" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -100000000 -22000" forcelimited="true" forcerange="0 1e+30" group="4"/>
   </actuator>
   <sensor>
     <tendonpos name="left_tension_sensor_stretch" tendon="left_tension_link"/>
@@ -293,8 +330,10 @@
     <jointvel name="right_rotor_speed" joint="right_rotor_hinge"/>
     <jointpos name="right_carriage_position" joint="right_carriage_slide"/>
     <jointvel name="right_carriage_velocity" joint="right_carriage_slide"/>
+    <actuatorfrc name="left_load_cell" actuator="left_tension_link_force"/>
+    <actuatorfrc name="right_load_cell" actuator="right_tension_link_force"/>
   </sensor>
   <keyframe>
-    <key name="static" qpos="0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -3.360389564369362 1.6936366244008994e-19" act="6.9257592477028647 6.9257592477028647" ctrl="0 6.9257592477028647 6.9257592477028647 0 0 0 0 0 0 0"/>
+    <key name="static" qpos="0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -0.0032636871559672334 -0.072177425156485855 -3.3591633143693622 -0.46160261595864355 -0.70680306383042135 -0.94457069246728531 -1.1749055018692356 -1.397807492036272 -1.6132766629683946 -1.8213130146656034 -2.0219165471278986 -2.2150872603552796 -2.4008251543477472 -2.5791302291053007 -2.7500024846279407 -2.9134419209156666 -3.0694485379684791 -3.2180223357863773 0 -3.360389564369362 -4.0384928392804352e-20" act="6.9257592477028647 6.9257592477028647" ctrl="0 6.9257592477028647 6.9257592477028647 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

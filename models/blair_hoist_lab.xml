@@ -67,25 +67,25 @@
     </body>
   </worldbody>
   <tendon>
-    <fixed name="left_vertical_segment0" stiffness="800000" damping="16" springlength="0" armature="0.00083333333333333339"><joint joint="left_sheave_hinge" coef="0.029999999999999999"/><joint joint="left_carriage_slide" coef="1"/><joint joint="left_rope_end_slide" coef="-1"/></fixed>
-    <fixed name="right_vertical_segment0" stiffness="800000" damping="16" springlength="0" armature="0.00083333333333333339"><joint joint="right_sheave_hinge" coef="0.029999999999999999"/><joint joint="right_carriage_slide" coef="1"/><joint joint="right_rope_end_slide" coef="-1"/></fixed>
+    <fixed name="left_vertical_segment0" armature="0.00083333333333333339"><joint joint="left_sheave_hinge" coef="0.029999999999999999"/><joint joint="left_carriage_slide" coef="1"/><joint joint="left_rope_end_slide" coef="-1"/></fixed>
+    <fixed name="right_vertical_segment0" armature="0.00083333333333333339"><joint joint="right_sheave_hinge" coef="0.029999999999999999"/><joint joint="right_carriage_slide" coef="1"/><joint joint="right_rope_end_slide" coef="-1"/></fixed>
     <fixed name="left_vertical_segment0_mass" armature="0.01"><joint joint="left_sheave_hinge" coef="0.014999999999999999"/><joint joint="left_carriage_slide" coef="0.5"/><joint joint="left_rope_end_slide" coef="0.5"/></fixed>
     <fixed name="right_vertical_segment0_mass" armature="0.01"><joint joint="right_sheave_hinge" coef="0.014999999999999999"/><joint joint="right_carriage_slide" coef="0.5"/><joint joint="right_rope_end_slide" coef="0.5"/></fixed>
-    <fixed name="left_catenary_segment0" stiffness="1333333.3333333333" damping="26.666666666666668" springlength="0" armature="0.00050000000000000001"><joint joint="drum_hinge" coef="0.10000000000000001"/><joint joint="left_sheave_hinge" coef="-0.029999999999999999"/><joint joint="left_carriage_slide" coef="0.70710678118654746"/></fixed>
-    <fixed name="right_catenary_segment0" stiffness="1333333.3333333333" damping="26.666666666666668" springlength="0" armature="0.00050000000000000001"><joint joint="drum_hinge" coef="0.10001"/><joint joint="right_sheave_hinge" coef="-0.029999999999999999"/><joint joint="right_carriage_slide" coef="0.70710678118654746"/></fixed>
+    <fixed name="left_catenary_segment0" armature="0.00050000000000000001"><joint joint="drum_hinge" coef="0.10000000000000001"/><joint joint="left_sheave_hinge" coef="-0.029999999999999999"/><joint joint="left_carriage_slide" coef="0.70710678118654746"/></fixed>
+    <fixed name="right_catenary_segment0" armature="0.00050000000000000001"><joint joint="drum_hinge" coef="0.10001"/><joint joint="right_sheave_hinge" coef="-0.029999999999999999"/><joint joint="right_carriage_slide" coef="0.70710678118654746"/></fixed>
     <fixed name="left_catenary_segment0_mass" armature="0.0060000000000000001"><joint joint="drum_hinge" coef="0.050000000000000003"/><joint joint="left_sheave_hinge" coef="0.014999999999999999"/><joint joint="left_carriage_slide" coef="-0.35355339059327373"/></fixed>
     <fixed name="right_catenary_segment0_mass" armature="0.0060000000000000001"><joint joint="drum_hinge" coef="0.050005000000000001"/><joint joint="right_sheave_hinge" coef="0.014999999999999999"/><joint joint="right_carriage_slide" coef="-0.35355339059327373"/></fixed>
-    <fixed name="left_tension_link" stiffness="1000000" damping="70" springlength="0"><joint joint="left_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="0.10000000000000001"/></fixed>
+    <fixed name="left_tension_link" ><joint joint="left_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="0.10000000000000001"/></fixed>
     <fixed name="left_ema_link" stiffness="2000000" damping="200" springlength="0"><joint joint="left_rotor_hinge" coef="7.9577471545947689e-05"/><joint joint="left_carriage_slide" coef="-1"/></fixed>
     <fixed name="left_static_weight" ><joint joint="drum_hinge" coef="0.0020810152570320097"/><joint joint="left_sheave_hinge" coef="0.00062430457710960284"/><joint joint="left_carriage_slide" coef="-0.029430000000000005"/><joint joint="left_rope_end_slide" coef="-4.9050000000000002"/></fixed>
     <fixed name="left_vertical_rope_weight" ><joint joint="left_sheave_hinge" coef="-0.014999999999999999"/><joint joint="left_carriage_slide" coef="-0.5"/><joint joint="left_rope_end_slide" coef="-0.5"/></fixed>
-    <fixed name="right_tension_link" stiffness="1000000" damping="70" springlength="0"><joint joint="right_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="-0.10000000000000001"/></fixed>
+    <fixed name="right_tension_link" ><joint joint="right_rope_end_slide" coef="1"/><joint joint="skip_slide" coef="-1"/><joint joint="skip_roll" coef="-0.10000000000000001"/></fixed>
     <fixed name="right_ema_link" stiffness="2000000" damping="200" springlength="0"><joint joint="right_rotor_hinge" coef="7.9577471545947689e-05"/><joint joint="right_carriage_slide" coef="-1"/></fixed>
     <fixed name="right_static_weight" ><joint joint="drum_hinge" coef="0.0020812233585577127"/><joint joint="right_sheave_hinge" coef="0.00062430457710960284"/><joint joint="right_carriage_slide" coef="-0.029430000000000005"/><joint joint="right_rope_end_slide" coef="-4.9050000000000002"/></fixed>
     <fixed name="right_vertical_rope_weight" ><joint joint="right_sheave_hinge" coef="-0.014999999999999999"/><joint joint="right_carriage_slide" coef="-0.5"/><joint joint="right_rope_end_slide" coef="-0.5"/></fixed>
   </tendon>
   <actuator>
-    <general name="drum_servo" joint="drum_hinge" gainprm="15791.367041742973" biastype="affine" biasprm="4.5437431167309112 -15791.367041742973 -175.92918860102841"/>
+    <general name="drum_servo" joint="drum_hinge" gainprm="15791.367041742973" biastype="affine" biasprm="4.5437431167309104 -15791.367041742973 -175.92918860102841"/>
     <general name="left_ema_motor" joint="left_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
     <general name="right_ema_motor" joint="right_rotor_hinge" gear="1.9199999999999999" dyntype="filterexact" actearly="true" dynprm="0.00050000000000000001" gainprm="1" ctrllimited="true" ctrlrange="-3 3"/>
     <motor name="left_resistance_fault" joint="left_rotor_hinge" gear="1"/>
@@ -95,6 +95,13 @@
     <general name="left_vertical_rope_weight" tendon="left_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="0.098100000000000007 0 0"/>
     <general name="right_vertical_rope_weight" tendon="right_vertical_rope_weight" gainprm="0" biastype="affine" biasprm="0.098100000000000007 0 0"/>
     <general name="skip_load_offset" joint="skip_roll" gainprm="0" biastype="affine" biasprm="-0 0 0"/>
+    <motor name="skip_guide_drag" joint="skip_slide" gear="1" group="4"/>
+    <general name="left_vertical_segment0_force" tendon="left_vertical_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -800000 -16" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_vertical_segment0_force" tendon="right_vertical_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -800000 -16" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_catenary_segment0_force" tendon="left_catenary_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -1333333.3333333333 -26.666666666666668" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_catenary_segment0_force" tendon="right_catenary_segment0" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -1333333.3333333333 -26.666666666666668" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="left_tension_link_force" tendon="left_tension_link" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -1000000 -70" forcelimited="true" forcerange="0 1e+30" group="4"/>
+    <general name="right_tension_link_force" tendon="right_tension_link" gear="-1" gainprm="0" biastype="affine" biasprm="-0 -1000000 -70" forcelimited="true" forcerange="0 1e+30" group="4"/>
   </actuator>
   <sensor>
     <tendonpos name="left_tension_sensor_stretch" tendon="left_tension_link"/>
@@ -113,8 +120,10 @@
     <jointvel name="right_rotor_speed" joint="right_rotor_hinge"/>
     <jointpos name="right_carriage_position" joint="right_carriage_slide"/>
     <jointvel name="right_carriage_velocity" joint="right_carriage_slide"/>
+    <actuatorfrc name="left_load_cell" actuator="left_tension_link_force"/>
+    <actuatorfrc name="right_load_cell" actuator="right_tension_link_force"/>
   </sensor>
   <keyframe>
-    <key name="static" qpos="0 -2.9243549840468777e-05 -0.0012577368263697328 -9.5363342143823244e-05 0 -2.924354984046877e-05 -0.0012577368263697324 -9.536334214382323e-05 0 -0.00011311944214382325 6.2319704695365898e-20" act="0.002424091411804591 0.0024240914118045902" ctrl="0 0.002424091411804591 0.0024240914118045902 0 0 0 0 0 0 0"/>
+    <key name="static" qpos="0 -2.924354984046877e-05 -0.0012577368263697322 -9.536334214382323e-05 0 -2.9243549840468773e-05 -0.0012577368263697326 -9.5363342143823244e-05 0 -0.00011311944214382323 -1.2152471001797934e-20" act="0.0024240914118045902 0.0024240914118045906" ctrl="0 0.0024240914118045902 0.0024240914118045906 0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -90,11 +90,12 @@ def test_a_partial_rollout_and_external_currents_required(lab):
 def test_a_diverging_step_raises_with_the_record(lab, monkeypatch):
     from twin.plant.mjcf import FREE
     from twin.sim import runner
-    # a step past the stability limit (omega dt ~ 2.3), bypassing the time-step guard
+    # a step past the stability limit of the EMA screw spring (omega dt ~ 5), bypassing the
+    # time-step guard (a rope alone no longer blows up: the tension-only clamp bounds it)
     monkeypatch.setattr(runner.MujocoPlant, "from_params",
-                        classmethod(lambda cls, p, opts=FREE: cls(p, 1e-3, opts)))
+                        classmethod(lambda cls, p, opts=FREE, **kw: cls(p, 1e-3, opts)))
     undamped = lab.replace(rope_damping_time_s=0.0, link_damping_n_s_m=0.0,
-                           ema_damping_n_s_m=0.0)
+                           ema_damping_n_s_m=0.0, ema_stiffness_n_m=5e7)
     sim = twin.Simulation(undamped, "pid", duration_s=5.0)
     sim.reset()
     with pytest.raises(SimulationDiverged) as e:

@@ -86,7 +86,8 @@ def test_run_json_and_trace(tmp_path, capsys):
     assert (s["preset"], s["controller"], s["plant"], s["condition"]) == ("lab", "pid",
                                                                           "mujoco", 2)
     assert s["samples"] == 1500
-    assert set(s["metrics"]) == {"rms_n", "rss_n", "max_abs_n", "max_ratio",
+    assert set(s["metrics"]) == {"rms_n", "rss_n", "max_abs_n", "max_ratio", "slack_s",
+                                 "min_rope_tension_n", "peak_tension_n", "snatch_factor",
                                  "within_regulation"}
     rows = list(csv.DictReader(trace.open()))
     assert len(rows) == 1500

@@ -46,11 +46,18 @@ def test_compiled_model_agrees_with_parameters(name):
     end, roll = _ids(m, J, "left_rope_end_slide", "skip_roll")
     assert m.dof_armature[m.jnt_dofadr[end]] == pytest.approx(p.attachment_mass_kg)
     assert m.jnt_stiffness[roll] == pytest.approx(p.guide_stiffness_n_m_rad)
-    link, ema, vseg = _ids(m, T, "left_tension_link", "right_ema_link", "left_vertical_segment0")
-    assert m.tendon_stiffness[link] == pytest.approx(p.link_stiffness_n_m)
+    (ema,) = _ids(m, T, "right_ema_link")
     assert m.tendon_stiffness[ema] == pytest.approx(p.ema_stiffness_n_m)
+    # rope segments and links: tension-only elements, bias [-k o, -k, -c], clamped at 0
+    link, vseg = _ids(m, A, "left_tension_link_force", "left_vertical_segment0_force")
+    assert m.actuator_biasprm[link, :3] == pytest.approx(
+        [0.0, -p.link_stiffness_n_m, -p.link_damping_n_s_m])
     l_seg = p.vertical_rope_length_m / p.rope_segments
-    assert m.tendon_stiffness[vseg] == pytest.approx(p.rope_ea_n / l_seg)
+    assert m.actuator_biasprm[vseg, 1] == pytest.approx(-p.rope_ea_n / l_seg)
+    assert m.actuator_biasprm[vseg, 2] == pytest.approx(-p.rope_damping_time_s * p.rope_ea_n /
+                                                        l_seg)
+    assert m.actuator_forcelimited[vseg] and m.actuator_forcerange[vseg, 0] == 0.0
+    assert m.actuator_gear[vseg, 0] == -1.0
     (motor,) = _ids(m, A, "left_ema_motor")
     assert m.actuator_gear[motor, 0] == pytest.approx(1.5 * p.motor_pole_pairs * p.motor_flux_wb)
     assert m.actuator_ctrlrange[motor, 1] == pytest.approx(p.current_limit_a)

@@ -107,7 +107,8 @@ def test_n1_matrices_reproduce_paper_eqs_4_to_6(lab, side):
 @pytest.mark.parametrize("name", sorted(PRESETS))
 def test_matrices_equal_compiled_mjcf_but_the_dropped_cross_inertia(name):
     """Any N: the ODE's K equals the compiled MJCF's (servo included), its M differs only by
-    the drum-to-first-catenary-node inertia rho l_seg r_wd / 6 (models/README.md)."""
+    the drum-to-first-catenary-node inertia rho l_seg r_wd (1 - lambda) / 6 (models/README.md;
+    lambda = rope_mass_lumping: the cross term of the element mass)."""
     p = PRESETS[name]
     mj = mujoco.MjModel.from_xml_string(build_xml(p, 1e-4))
     k_mj, m_mj = stiffness_and_mass(mj)
@@ -123,7 +124,8 @@ def test_matrices_equal_compiled_mjcf_but_the_dropped_cross_inertia(name):
             r_wd = p.drum_radii_m[seg.side]
             for coord, coef in seg.b.items():
                 j = mo.index[coord]
-                expect = p.rope_linear_density_kg_m * l_seg * r_wd * coef / 6
+                expect = p.rope_linear_density_kg_m * l_seg * r_wd * coef / 6 * \
+                    (1 - p.rope_mass_lumping)
                 assert dropped[0, j] == pytest.approx(expect, rel=1e-9)
                 dropped[0, j] = dropped[j, 0] = 0.0
     # what is left: the MJCF's 1e-9 kg placeholder bodies

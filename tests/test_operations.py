@@ -14,11 +14,24 @@ from controllers import NoControl
 from twin.errors import BadInput
 from twin.io.scenario import Scenario
 from twin.plant import dispatch, rope
-from twin.plant.mujoco_plant import (ACCURACY_OMEGA_DT, MujocoPlant, adaptive_steps,
-                                     highest_frequency_rad_s)
+from twin.plant.mujoco_plant import (
+    ACCURACY_OMEGA_DT,
+    MujocoPlant,
+    adaptive_steps,
+    highest_frequency_rad_s,
+)
 from twin.plant.ode_plant import OdePlant
-from twin.plant.profile import (DrumSchedule, Estop, LoadChange, Profile, drum_angle,
-                                guide_law, layer_extra, layer_radius, trip_duration)
+from twin.plant.profile import (
+    DrumSchedule,
+    Estop,
+    LoadChange,
+    Profile,
+    drum_angle,
+    guide_law,
+    layer_extra,
+    layer_radius,
+    trip_duration,
+)
 from twin.sim.loop import SampledLoop, run_loop
 from twin.sim.runner import run
 
@@ -121,7 +134,7 @@ def test_short_s_curve_and_lowering_and_trip_sequence():
 def test_table_profile_from_arrays_and_csv(tmp_path):
     t, pos = (0.0, 1.0, 2.0, 3.0), (5.0, 5.0, 5.5, 6.0)
     f = tmp_path / "log.csv"
-    f.write_text("time_s,position_m\n" + "".join(f"{a},{b}\n" for a, b in zip(t, pos)))
+    f.write_text("time_s,position_m\n" + "".join(f"{a},{b}\n" for a, b in zip(t, pos, strict=True)))
     a, b = Profile("table", time_s=t, position_m=pos), Profile.from_csv(f)
     times = np.linspace(0, 4, 401)
     for x, y in zip(a.motion(times), b.motion(times), strict=True):
@@ -138,7 +151,8 @@ def test_lowering_pays_rope_out_in_both_plants(lab):
     r = {pl: run(p, NoControl(), [], 4.5, plant=pl, profile=down) for pl in ("mujoco", "ode")}
     for rec in r.values():
         assert rec.vertical_length_m[-1, 0] == pytest.approx(p.vertical_rope_length_m + 0.3)
-        assert rec.skip_position_m[-1] == pytest.approx(-0.3, abs=1e-4)
+        # down by the trip, up to the bounce still ringing 0.4 s after the stop
+        assert rec.skip_position_m[-1] == pytest.approx(-0.3, abs=5e-4)
     np.testing.assert_allclose(r["mujoco"].tension_n, r["ode"].tension_n, rtol=2e-3)
 
 

@@ -64,7 +64,7 @@ def simulate(params: PlantParams, controller: Controller | str, *,
     >>> r = twin.simulate(twin.preset("lab"), "none", duration_s=1.0, profile=down,
     ...                   events=[twin.Estop(time=0.8, decel_m_s2=0.5, delay_s=0.05)])
     >>> round(float(r.skip_position_m[-1]), 2), r.metrics()["slack_s"]
-    (-0.07, 0.0)
+    (-0.02, 0.0)
     """
     c = _controller(controller, params, gains)
     return run(params, c, faults, duration_s, seed, plant, meta, profile=profile,

@@ -168,7 +168,7 @@ class Scenario:
             raise BadInput("duration", f"{self.duration!r} s is shorter than one control "
                                        f"period ({p.control_period_s:g} s)")
         profile = self.profile_obj(p)
-        check_operations(p, Profile.from_params(p) if profile is None else profile,
+        check_operations(p, profile,
                          self.events, self.duration)
 
     def simulate(self, gains: Any = None):

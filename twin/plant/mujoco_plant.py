@@ -157,6 +157,8 @@ class _Gate:
         self.reg.next_t = k * self.period - self.half_dt if k < self.k1 else math.inf
 
 
+SLACK_REFINE = 4            # adaptive step: x this many steps while a rope element is slack
+SLACK_HOLD_SAMPLES = 10     # ... and for this many samples after it re-tightens
 ADAPTIVE_GRID = 12          # vertical lengths at which omega_max is computed for adaptive dt
 
 
@@ -265,6 +267,7 @@ class MujocoPlant:
         self._link_kc = (p.link_stiffness_n_m, p.link_damping_n_s_m)
         self._qvel = self.data.qvel
         self._steps: list[int] | None = None      # per-sample physics steps (adaptive dt)
+        self._slack_hold = 0                      # samples of refined step still to run
 
     @classmethod
     def from_params(cls, p: PlantParams, opts: BuildOptions = FREE,
@@ -542,6 +545,7 @@ class MujocoPlant:
         self._payload = pay.tolist()
         self._guide = guide_law(self.p)
         self._steps = None
+        self._slack_hold = 0
         if self.p.adaptive_timestep and self.p.timestep_s <= 0:
             self._steps = adaptive_steps(self.p, drum.vertical_length)
             self.model.opt.timestep = self.period / self._steps[0]
@@ -551,8 +555,6 @@ class MujocoPlant:
         if self._moving[k]:
             self.set_vertical_row(self._vertical[k])
             self.set_winding_row(self._winding[k])
-        if self._steps is not None:
-            self.model.opt.timestep = self.period / self._steps[k]
         if self._loading[k]:
             self.set_payload(self._payload[k])
         if self._guide is not None:
@@ -570,15 +572,14 @@ class MujocoPlant:
         """mj_step from sample ``k0`` to ``k1`` (the data must be at t_k0), with ``on_sample``
         called from the control callback at each sample instant; the full state is checked
         every CHECK_EVERY_S. Raises RuntimeError if the callback did not run (another
-        callback was put in MuJoCo's slot meanwhile)."""
+        callback was put in MuJoCo's slot meanwhile). With the adaptive step, the plant
+        steps one sample at a time (:meth:`_run_adaptive`)."""
+        if self._steps is not None:
+            self._run_adaptive(on_sample, k0, k1)
+            return
         m, d = self.model, self.data
-        if self._steps is None:
-            total = (k1 - k0) * self.steps_per_sample
-            dt_min = self.dt
-        else:
-            total = sum(self._steps[k0:k1])
-            dt_min = self.period / max(self._steps[k0:k1])
-        gate = _Gate(on_sample, k0, k1, self.period, dt_min)
+        total = (k1 - k0) * self.steps_per_sample
+        gate = _Gate(on_sample, k0, k1, self.period, self.dt)
         chunk = max(self.steps_per_sample, int(round(CHECK_EVERY_S / self.dt)))
         with dispatch.owning(d, gate, gate.first_time()) as reg:
             gate.reg = reg
@@ -589,6 +590,35 @@ class MujocoPlant:
                 done += steps
                 reg.raise_error()
                 self.check_state()
+        if gate.k != k1:
+            raise RuntimeError(f"the sampled loop ran {gate.k - k0} of {k1 - k0} samples: "
+                               "MuJoCo's control callback was replaced during the run")
+
+    def _run_adaptive(self, on_sample: Callable[[int], None], k0: int, k1: int) -> None:
+        """:meth:`run` with the step re-chosen at every sample: the tabulated
+        ``adaptive_steps`` count, times SLACK_REFINE while a rope element is slack and for
+        SLACK_HOLD_SAMPLES after (MuJoCo acts on a taut/slack switch at its step, an error
+        first order in dt: deep-shaft validate case g, the first snatch after a 5 m/s^2
+        stop, 7.0 % at the adaptive step, 0.45 % at 1/4 of it). The slack test is made on
+        the state after each sample's steps, so it is deterministic."""
+        m, d, period = self.model, self.data, self.period
+        steps = self._steps
+        dt_min = period / (max(steps[k0:k1]) * SLACK_REFINE)
+        gate = _Gate(on_sample, k0, k1, period, dt_min)
+        check_every = max(1, int(round(CHECK_EVERY_S / period)))
+        with dispatch.owning(d, gate, gate.first_time()) as reg:
+            gate.reg = reg
+            for k in range(k0, k1):
+                n = steps[k] * (SLACK_REFINE if self._slack_hold > 0 else 1)
+                m.opt.timestep = period / n
+                mujoco.mj_step(m, d, nstep=n)
+                if self.min_segment_force() <= 0.0:
+                    self._slack_hold = SLACK_HOLD_SAMPLES
+                elif self._slack_hold > 0:
+                    self._slack_hold -= 1
+                if (k + 1 - k0) % check_every == 0 or k == k1 - 1:
+                    reg.raise_error()
+                    self.check_state()
         if gate.k != k1:
             raise RuntimeError(f"the sampled loop ran {gate.k - k0} of {k1 - k0} samples: "
                                "MuJoCo's control callback was replaced during the run")

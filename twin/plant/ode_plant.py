@@ -378,8 +378,9 @@ class OdeModel:
         if taut is not None:
             ke, ce = ke * taut, ce * taut
         s = self.elements
-        k += (s.T * ke) @ s
-        c += (s.T * ce) @ s
+        kr, cr = (s.T * ke) @ s, (s.T * ce) @ s
+        k += 0.5 * (kr + kr.T)          # exactly symmetric (the products round differently)
+        c += 0.5 * (cr + cr.T)
         if payload_kg:
             m[self.skip, self.skip] += payload_kg
             m[self.roll, self.roll] += p.skip_inertia_kg_m2 * payload_kg / p.skip_mass_kg

@@ -91,7 +91,8 @@ class PlantParams:
                                        "turns after the left", low=-1000.0, strict=False,
                                   high=1000.0)
     hoist_start_s: float = _f(0.5, "A: the drum starts after a short rest", strict=False)
-    hoist_distance_m: float = _f(1.0, "A: skip travel of one lab run", strict=False)
+    hoist_distance_m: float = _f(1.0, "A: skip travel of one lab run (negative: lowering)",
+                                 low=None)
     hoist_speed_m_s: float = _f(0.1, "A: lab cruise speed")
     hoist_accel_m_s2: float = _f(0.1, "A: lab acceleration and deceleration")
 
@@ -343,9 +344,6 @@ def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
     if p.rope_length_mismatch_m <= -p.vertical_rope_length_m:
         raise BadInput(f"{prefix}rope_length_mismatch_m", "must be longer than "
                                                           "-vertical_rope_length_m")
-    if p.hoist_distance_m >= p.vertical_rope_length_m:
-        raise BadInput(f"{prefix}hoist_distance_m", "must be shorter than "
-                                                    "vertical_rope_length_m")
 
 
 def sources() -> dict[str, str]:

@@ -384,10 +384,13 @@ class LoadChange:
 Event = Estop | LoadChange
 
 
-def check_operations(p: PlantParams, profile: Profile, events: tuple[Event, ...],
+def check_operations(p: PlantParams, profile: Profile | None, events: tuple[Event, ...],
                      duration: float | None = None) -> None:
-    """The profile and events against the parameter set and the run (BadInput naming the
-    field): the skip stays below the sheave, the payload never drops below zero skip mass."""
+    """The profile (None: the parameter set's trapezoid) and events against the parameter set
+    and the run (BadInput naming the field): the skip stays below the sheave, the payload
+    never drops below zero skip mass."""
+    own = profile is None
+    profile = Profile.from_params(p) if own else profile
     profile.check()
     for i, e in enumerate(events):
         if not isinstance(e, Estop | LoadChange):
@@ -399,6 +402,8 @@ def check_operations(p: PlantParams, profile: Profile, events: tuple[Event, ...]
         high * max(1.0, 1.0 + p.drum_radius_mismatch)
     if shortest <= 0:
         key = "profile.distance_m" if profile.kind != "table" else "profile.position_m"
+        if own:
+            key = "plant_overrides.hoist_distance_m"
         raise BadInput(key, f"the trip winds {high:g} m: the skip would pass the sheave "
                             f"(vertical rope {p.vertical_rope_length_m:g} m)")
     loads = sorted((e for e in events if isinstance(e, LoadChange)), key=lambda e: e.stop)

@@ -43,7 +43,7 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
         raise BadInput("profile", f"must be a twin.Profile (got {type(profile).__name__})")
     if isinstance(events, Estop | LoadChange):
         events = [events]
-    check_operations(p, Profile.from_params(p) if profile is None else profile,
+    check_operations(p, profile,
                      tuple(events), duration_s if isinstance(duration_s, int | float) and
                      not isinstance(duration_s, bool) else None)
     if plant not in PLANTS:
