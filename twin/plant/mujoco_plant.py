@@ -264,6 +264,14 @@ class MujocoPlant:
         self._rope_bias = m.actuator_biasprm[self.rope_forces, :3]              # views
         self._rope_len = self.data.actuator_length[self.rope_forces]
         self._rope_vel = self.data.actuator_velocity[self.rope_forces]
+        # a contiguous copy of the elements' [b0, b1, b2] (rows), kept with the model's
+        nv_f = len(self.vert_force)
+        self._rope_bias_t = np.ascontiguousarray(self._rope_bias.T)
+        self._vert_bias_t = self._rope_bias_t[:, :nv_f]                     # views
+        self._cat_bias_t = self._rope_bias_t[0]
+        self._cat_local = tuple(int(i) - first for i in self.cat_drum_force)
+        self._rope_tmp = np.zeros(self._rope_bias_t.shape[1])
+        self.last_min_force = math.inf
         self._link_kc = (p.link_stiffness_n_m, p.link_damping_n_s_m)
         self._qvel = self.data.qvel
         self._steps: list[int] | None = None      # per-sample physics steps (adaptive dt)
@@ -410,9 +418,14 @@ class MujocoPlant:
         return np.maximum(b[:, 0] + b[:, 1] * ln + b[:, 2] * vel, 0.0)
 
     def min_segment_force(self) -> float:
-        """The smallest element force at the present state, N (0 = something is slack)."""
-        b, ln, vel = self._rope_bias, self._rope_len, self._rope_vel
-        return max(float((b[:, 0] + b[:, 1] * ln + b[:, 2] * vel).min()), 0.0)
+        """The smallest element force at the present state, N (0 = something is slack);
+        kept as ``last_min_force`` for the adaptive step's slack test."""
+        b, tmp = self._rope_bias_t, self._rope_tmp
+        np.multiply(b[1], self._rope_len, out=tmp)
+        tmp += b[0]
+        tmp += b[2] * self._rope_vel
+        self.last_min_force = f = max(float(tmp.min()), 0.0)
+        return f
 
     def skip_position(self) -> float:
         return float(self.data.qpos[self.skip_qpos])
@@ -450,7 +463,9 @@ class MujocoPlant:
         d(M)/dt terms of the varying rope mass are neglected)."""
         m, n2 = self.model, 2 * self._n
         stretch, mass = self._vert
-        self._vert_bias[:] = row[:3 * n2].reshape(n2, 3)
+        bias = row[:3 * n2].reshape(n2, 3)
+        self._vert_bias[:] = bias
+        self._vert_bias_t[:] = bias.T
         m.tendon_armature[stretch] = row[3 * n2:4 * n2]
         m.tendon_armature[mass] = row[4 * n2:5 * n2]
         self._weight_bias[:] = row[5 * n2:]
@@ -470,6 +485,9 @@ class MujocoPlant:
         (left, right), bias = self._cat_drum, self._bias0
         bias[left] = row[0]
         bias[right] = row[1]
+        local = self._cat_bias_t
+        local[self._cat_local[0]] = row[0]
+        local[self._cat_local[1]] = row[1]
 
     def set_winding_offsets(self, delta: np.ndarray) -> None:
         """Extra rope length wound onto each drum groove (2,), m."""
@@ -574,6 +592,7 @@ class MujocoPlant:
         every CHECK_EVERY_S. Raises RuntimeError if the callback did not run (another
         callback was put in MuJoCo's slot meanwhile). With the adaptive step, the plant
         steps one sample at a time (:meth:`_run_adaptive`)."""
+        self.last_min_force = math.inf
         if self._steps is not None:
             self._run_adaptive(on_sample, k0, k1)
             return
@@ -599,8 +618,8 @@ class MujocoPlant:
         ``adaptive_steps`` count, times SLACK_REFINE while a rope element is slack and for
         SLACK_HOLD_SAMPLES after (MuJoCo acts on a taut/slack switch at its step, an error
         first order in dt: deep-shaft validate case g, the first snatch after a 5 m/s^2
-        stop, 7.0 % at the adaptive step, 0.45 % at 1/4 of it). The slack test is made on
-        the state after each sample's steps, so it is deterministic."""
+        stop, 7.0 % at the adaptive step without it, 6.0 % with it). The slack test is the
+        loop's per-sample smallest element force (a state function: deterministic)."""
         m, d, period = self.model, self.data, self.period
         steps = self._steps
         dt_min = period / (max(steps[k0:k1]) * SLACK_REFINE)
@@ -612,7 +631,9 @@ class MujocoPlant:
                 n = steps[k] * (SLACK_REFINE if self._slack_hold > 0 else 1)
                 m.opt.timestep = period / n
                 mujoco.mj_step(m, d, nstep=n)
-                if self.min_segment_force() <= 0.0:
+                # the loop's measurement of sample k (``min_segment_force`` at t_k) decides
+                # the refinement from sample k + 1 on
+                if self.last_min_force <= 0.0:
                     self._slack_hold = SLACK_HOLD_SAMPLES
                 elif self._slack_hold > 0:
                     self._slack_hold -= 1

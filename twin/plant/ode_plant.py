@@ -55,9 +55,21 @@ constraint, not this law: with its default solref/solimp a light rotor below bre
 like a viscous damper (measured: J = 4e-5 kg m^2, 0.1 N m friction, 0.05 N m applied: 1.29
 rad/s). A braked rotor's friction is left out (see :meth:`OdePlant.active_friction`).
 
+Ropes are tension-only (``twin.plant.rope``): each segment and load-cell link carries
+max(0, k (e - o) + c e'), the same law as the MJCF's clamped force elements; the right rope's
+EA, mass per metre and length offsets, the payload of load events (mass, roll inertia in
+proportion, weight) and the guide rolling + aerodynamic drag (evaluated at each sample, held)
+follow the same parameter set and schedules as the MJCF.
+
 Integration. Within one sample interval every input is held (zero-order hold of the controller
-currents, the drum reference and the fault values) and every parameter is held, so the plant
-without Coulomb friction is linear time-invariant there: ``x' = A x + B w``, constant ``w``.
+currents, the drum reference, the guide force and the fault values) and every parameter is
+held, so the plant without Coulomb friction is linear time-invariant there while no rope
+element changes between taut and slack: ``x' = A x + B w``, constant ``w``. A change is
+located inside the interval by bisection and the rest of the interval is propagated in the
+new mode (:meth:`OdePlant.advance`): exact piecewise-linear dynamics, the switch located to
+1e-10 of the period, which is why the ODE is the reference for slack and snatch (validate case
+g). Bisection, not solve_ivp's event location: the pieces are linear, so each trial is one
+exact expm propagation.
 
 * ``"expm"`` (used by ``"auto"`` whenever no Coulomb term acts): the exact step in increment
   form ``x(T) = x(0) + Gamma_1 (A x(0) + B w)``, ``Gamma_1 = int_0^T expm(A s) ds`` from
