@@ -185,6 +185,8 @@ def test_loading_settles_at_the_heavier_equilibrium(lab):
         r = run(p, NoControl(), [], 1.5, plant=plant, events=[load])
         assert r.payload_kg[-1] == 1.0
         np.testing.assert_allclose(r.tension_n[-200:].mean(axis=0), expected, rtol=2e-4)
+        # the snatch factor refers to the heaviest conveyance: a slow ramp barely overshoots
+        assert r.metrics()["snatch_factor"] == pytest.approx(1.0, abs=0.01)
 
 
 def test_events_are_validated(lab):

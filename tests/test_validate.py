@@ -23,7 +23,7 @@ def test_cases_pass_at_stated_tolerances(lab_validation):
     res, _ = lab_validation
     cases = res["cases"]
     letters = sorted({c["name"][0] for c in cases})
-    assert letters == ["a", "b", "c", "d", "e"]
+    assert letters == ["a", "b", "c", "d", "e", "g", "h", "i", "j"]
     for c in cases:
         assert set(c) >= {"name", "quantity", "nrmse", "tolerance", "passed"}
         assert 0 < c["tolerance"] <= 0.05 and c["reason"]
@@ -45,7 +45,8 @@ def test_static_case_reports_both_tensions(lab_validation):
     assert sum(a["ode_n"]) == pytest.approx(weight, rel=1e-12)
     assert a["nrmse"] < 1e-9
     assert any("all cases pass" in line for line in lines)
-    assert sum(line.strip().startswith(("a.", "b.", "c.", "d.", "e.")) for line in lines) == 6
+    assert sum(line.strip().startswith(("a.", "b.", "c.", "d.", "e.", "g.", "h.", "i.", "j."))
+               for line in lines) == 10
 
 
 def test_nrmse_normalises_by_the_reference_range():
@@ -91,3 +92,11 @@ def test_sine_current_controller_holds_then_swings():
     y.current_a[:] = [5.0, 5.0]
     np.testing.assert_allclose(c.step(0.35, y), [0.052, 0.003])
     np.testing.assert_allclose(c.step(0.85, y), [-0.048, 0.003])
+
+
+def test_slack_snatch_case_exercises_slack(lab_validation):
+    res, _ = lab_validation
+    (g,) = [c for c in res["cases"] if c["name"].startswith("g.")]
+    assert g["ode_slack_s"] > 0 and g["mujoco_slack_s"] > 0          # the load cells slacken
+    assert g["ode_peak_n"] > 2 * PRESETS["lab"].conveyance_weight_n / 2  # and snatch
+    assert abs(g["snatch_peak_error"]) <= g["nrmse"] <= g["tolerance"]

@@ -616,10 +616,13 @@ class MujocoPlant:
     def _run_adaptive(self, on_sample: Callable[[int], None], k0: int, k1: int) -> None:
         """:meth:`run` with the step re-chosen at every sample: the tabulated
         ``adaptive_steps`` count, times SLACK_REFINE while a rope element is slack and for
-        SLACK_HOLD_SAMPLES after (MuJoCo acts on a taut/slack switch at its step, an error
-        first order in dt: deep-shaft validate case g, the first snatch after a 5 m/s^2
-        stop, 7.0 % at the adaptive step without it, 6.0 % with it). The slack test is the
-        loop's per-sample smallest element force (a state function: deterministic)."""
+        SLACK_HOLD_SAMPLES after: MuJoCo acts on a taut/slack switch at its step, an error
+        first order in dt. Measured on deep-shaft validate case g (a 5 m/s^2 stop, one rope
+        segment, 1 ms adaptive step there), against the ODE: the load cells' first slack
+        interval -1.0 % and first snatch peak +1.6 % without the refinement, -0.8 % and
+        +0.9 % with it (at a fixed 0.25 ms: -0.3 %, +0.6 %). Refining also from the stop
+        on, before anything is slack, made them -3.7 % and +1.3 %: not kept. The slack test
+        is the loop's per-sample smallest element force (a state function: deterministic)."""
         m, d, period = self.model, self.data, self.period
         steps = self._steps
         dt_min = period / (max(steps[k0:k1]) * SLACK_REFINE)

@@ -24,7 +24,8 @@ def tension_metrics(tension_n: np.ndarray, min_segment_n: np.ndarray | None = No
     ``min_rope_tension_n`` (over every segment, link and sample), ``slack_s`` (time during
     which some element is slack: samples with a zero force times the period),
     ``peak_tension_n`` (the largest load-cell tension) and ``snatch_factor`` (that peak over
-    the larger static load-cell tension)."""
+    the larger static load-cell tension ``static_n``; ``Rollout.metrics`` passes the static
+    tension of the heaviest conveyance of the run, payload included)."""
     d_f = tension_n[:, 0] - tension_n[:, 1]
     f_avg = tension_n.mean(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):   # both ropes slack: F_avg = 0

@@ -75,7 +75,12 @@ class Rollout:
             self.meta.get("control_period_s", 1e-3)
         seg = self.min_segment_tension_n[:n] if self.min_segment_tension_n is not None \
             else None
-        return tension_metrics(self.tension_n[:n], seg, self.static_tension_n, period)
+        static = self.static_tension_n
+        if self.payload_kg is not None and self.params is not None and n:
+            # the load cells carry the conveyance: their static tension scales with its mass
+            heaviest = max(float(self.payload_kg[:n].max()), 0.0)
+            static = static * (1.0 + heaviest / self.params.skip_mass_kg)
+        return tension_metrics(self.tension_n[:n], seg, static, period)
 
     @property
     def frame_samples(self) -> np.ndarray:

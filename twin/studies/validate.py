@@ -20,8 +20,8 @@ f. (when the preset has drivetrain friction) open-loop stick-slip: a sine curren
    the friction closed loop lives in (currents held at breakaway between slips), compared
    trace by trace.
 g. slack and snatch: an emergency stop hard enough (lab 30 m/s^2, deep shaft 5 m/s^2) that
-   ropes go slack and snatch: both load-cell tensions through the first snatch, and the slack
-   times;
+   the load cells go slack and snatch: the stop's transient up to the first slack sample, the
+   first slack interval and the first snatch peak;
 h. an emergency stop at full speed (lab 0.5 m/s^2 after 50 ms, deep shaft 2.5 m/s^2 after
    0.2 s): both tensions;
 i. loading: a quarter of the conveyance's mass added over 0.5 s (deep shaft 5 s), drum at
@@ -56,7 +56,6 @@ from twin.plant.faults import condition_faults
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.params import PlantParams, design_model, preset
 from twin.plant.profile import Estop, LoadChange, Profile
-from twin.sim.metrics import tension_metrics
 from twin.sim.rollout import Rollout
 from twin.sim.runner import run
 
@@ -268,74 +267,80 @@ OPS = {"lab": {"stop_at_s": 3.0, "slack_decel": 30.0, "decel": 0.5, "delay": 0.0
 
 
 def _ops_compare(p: PlantParams, name: str, quantity: str, duration: float,
-                 profile: Profile | None, events: tuple, tolerance: float, reason: str,
-                 need_slack: bool = False) -> dict[str, Any]:
+                 profile: Profile | None, events: tuple, tolerance: float,
+                 reason: str) -> dict[str, Any]:
     p = _without_drivetrain_friction(p)
     mj = run(p, NoControl(), [], duration, 0, profile=profile, events=events)
     od = run(p, NoControl(), [], duration, 0, plant="ode", profile=profile, events=events)
     n = mj.samples_done
-    window = slice(0, n)
-    if need_slack:
-        window = _through_first_snatch(od, events[0].time)
-    err = max(nrmse(mj.tension_n[window, i], od.tension_n[window, i]) for i in range(2))
-    m_mj = tension_metrics(mj.tension_n[window], mj.min_segment_tension_n[window],
-                           mj.static_tension_n, p.control_period_s)
-    m_od = tension_metrics(od.tension_n[window], od.min_segment_tension_n[window],
-                           od.static_tension_n, p.control_period_s)
-    extra = {"mujoco_slack_s": m_mj["slack_s"], "ode_slack_s": m_od["slack_s"],
-             "mujoco_peak_n": m_mj["peak_tension_n"], "ode_peak_n": m_od["peak_tension_n"],
-             "mujoco_min_rope_n": m_mj["min_rope_tension_n"],
-             "ode_min_rope_n": m_od["min_rope_tension_n"],
-             "window_s": [window.start * p.control_period_s, window.stop * p.control_period_s]}
-    if need_slack:
-        # the case must exercise slack in both, and the slack times must agree
-        slack = (m_mj["slack_s"], m_od["slack_s"])
-        if min(slack) <= 0:
-            err = math.inf
-        else:
-            err = max(err, abs(slack[0] / slack[1] - 1) * tolerance / SLACK_TOLERANCE)
-    return _case(name, quantity, err, tolerance, reason, **extra)
+    err = max(nrmse(mj.tension_n[:n, i], od.tension_n[:n, i]) for i in range(2))
+    m_mj, m_od = mj.metrics(), od.metrics()
+    return _case(name, quantity, err, tolerance, reason,
+                 mujoco_peak_n=m_mj["peak_tension_n"], ode_peak_n=m_od["peak_tension_n"],
+                 mujoco_min_rope_n=m_mj["min_rope_tension_n"],
+                 ode_min_rope_n=m_od["min_rope_tension_n"])
 
 
-SLACK_TOLERANCE = 0.05          # case g: relative slack-time difference allowed
-AFTER_SNATCH_S = 0.1            # case g: the window ends this long after the first snatch
+SNATCH_WINDOW_S = 0.3           # case g: the first snatch peak is sought this long after
 
 
-def _through_first_snatch(r: Rollout, stop_s: float) -> slice:
-    """Samples from 0.5 s before the stop to AFTER_SNATCH_S after a load cell first
-    re-tightens (the end of the run if no load cell goes slack). Past the first snatch the
-    deep shaft's skip, on one rope segment, slaps between its two ropes (one taut at a time,
-    ~6 x static): a regime in which the plants' traces part within a second, as any two
-    solutions of it do from a small difference."""
-    k_stop = int(round(stop_s / r.params.control_period_s))
-    low = r.tension_n[:r.samples_done].min(axis=1)
-    start = max(0, k_stop - int(round(0.5 / r.params.control_period_s)))
+def snatch_features(r: Rollout, stop_s: float) -> dict[str, float]:
+    """The first slack interval of the load cells after ``stop_s`` (from the first sample at
+    which either reads zero to the first at which both pull again) and the largest load-cell
+    tension in the SNATCH_WINDOW_S after it; samples (ints) and N. None if no load cell
+    goes slack."""
+    period = r.params.control_period_s
+    k_stop = int(round(stop_s / period))
+    t = r.tension_n[:r.samples_done]
+    low = t.min(axis=1)
     slack = np.nonzero(low[k_stop:] <= 0.0)[0]
     if not len(slack):
-        return slice(start, r.samples_done)
+        return {}
     k0 = k_stop + int(slack[0])
     taut = np.nonzero(low[k0:] > 0.0)[0]
-    k1 = k0 + int(taut[0]) if len(taut) else r.samples_done
-    return slice(start, min(r.samples_done, k1 + int(round(AFTER_SNATCH_S /
-                                                           r.params.control_period_s))))
+    k1 = k0 + int(taut[0]) if len(taut) else len(low)
+    peak = float(t[k1:k1 + int(round(SNATCH_WINDOW_S / period))].max()) if k1 < len(low) \
+        else math.nan
+    return {"slack_start": k0, "slack_end": k1, "peak_n": peak}
 
 
 def case_slack_snatch(p: PlantParams, preset_name: str) -> dict[str, Any]:
+    """An emergency stop that slackens the load cells: the stop's transient up to the first
+    slack sample (NRMSE of both tensions), the duration of that first slack interval and the
+    first snatch peak after it (relative errors); the case's value is the largest of the
+    three. Past the first snatch the traces are not compared: on one rope segment the deep
+    shaft's skip then slaps between its two ropes, one taut at a time, a regime in which a
+    snatch peak's timing, and with it any trace-by-trace measure, hangs on its last
+    millisecond."""
     o = OPS[preset_name]
+    q = _without_drivetrain_friction(p)
     stop = Estop(time=o["stop_at_s"], decel_m_s2=o["slack_decel"], delay_s=0.0)
-    return _ops_compare(
-        p, f"g. slack and snatch: emergency stop at {o['slack_decel']:g} m/s^2 hoisting",
-        "F_cn(1), F_cn(2) from 0.5 s before the stop through the first snatch of a load "
-        f"cell (+{AFTER_SNATCH_S:g} s), NRMSE over the ODE trace's range (the larger side); "
-        f"slack times within {SLACK_TOLERANCE:.0%}",
-        o["stop_at_s"] + o["after_s"], None, (stop,), 0.08,
-        "8 %: the same clamped law; the ODE locates each taut/slack switch inside its "
-        "interval, MuJoCo acts on it at its step, and the violent transient (deep shaft: "
-        "the load cells go slack for ~1 s and snatch at ~7 x static) carries MuJoCo's "
-        "first-order step error: measured at the default step lab 3.3 %, deep shaft 6.0 % "
-        "(its adaptive 1 ms step at this rope length, 4 x finer while slack); deep shaft "
-        "at a fixed 0.5 ms 3.7 %, at 0.125 ms 0.45 %",
-        need_slack=True)
+    duration = o["stop_at_s"] + o["after_s"]
+    mj = run(q, NoControl(), [], duration, 0, events=(stop,))
+    od = run(q, NoControl(), [], duration, 0, plant="ode", events=(stop,))
+    f_mj, f_od = snatch_features(mj, stop.time), snatch_features(od, stop.time)
+    name = f"g. slack and snatch: emergency stop at {o['slack_decel']:g} m/s^2 hoisting"
+    quantity = ("max of: F_cn(1), F_cn(2) NRMSE from 0.5 s before the stop to the first slack "
+                "sample; the load cells' first slack interval and first snatch peak, "
+                "relative error")
+    reason = ("5 %: the same clamped law; the ODE locates each taut/slack switch inside its "
+              "interval, MuJoCo acts on it at its step (first order in dt). Measured at the "
+              "default step: lab 0.3 / 0.0 / 2.1 %, deep shaft 0.3 / 0.8 / 0.9 % (transient / "
+              "slack interval / peak; deep shaft at a fixed 0.25 ms: 0.1 / 0.3 / 0.6 %)")
+    if not f_mj or not f_od:
+        return _case(name, "no load cell went slack", math.inf, 0.05, reason)
+    period = q.control_period_s
+    w = slice(max(0, int(round(stop.time / period)) - int(round(0.5 / period))),
+              f_od["slack_start"])
+    transient = max(nrmse(mj.tension_n[w, i], od.tension_n[w, i]) for i in range(2))
+    dur = (f_mj["slack_end"] - f_mj["slack_start"]) / (f_od["slack_end"] - f_od["slack_start"])
+    peak = f_mj["peak_n"] / f_od["peak_n"]
+    err = max(transient, abs(dur - 1), abs(peak - 1))
+    return _case(name, quantity, err, 0.05, reason, transient_nrmse=transient,
+                 slack_interval_error=dur - 1, snatch_peak_error=peak - 1,
+                 mujoco_slack_s=(f_mj["slack_end"] - f_mj["slack_start"]) * period,
+                 ode_slack_s=(f_od["slack_end"] - f_od["slack_start"]) * period,
+                 mujoco_peak_n=f_mj["peak_n"], ode_peak_n=f_od["peak_n"])
 
 
 def case_estop(p: PlantParams, preset_name: str) -> dict[str, Any]:
