@@ -59,9 +59,11 @@ def main(out_dir: str = "docs/operations") -> None:
                 ax[0].plot(t, r.min_segment_tension_n[:n] / 1e3, lw=0.7,
                            label="smallest rope element")
                 ax[2].plot(t, r.skip_position_m[:n], lw=0.8, color="k", label="skip travel")
-                a2 = ax[2].twinx()
-                a2.plot(t, r.payload_kg[:n] / 1e3, lw=0.8, color="tab:brown", label="payload")
-                a2.set_ylabel("payload (t)")
+                if any(e.kind == "load" for e in base.events):
+                    a2 = ax[2].twinx()
+                    a2.plot(t, r.payload_kg[:n] / 1e3, lw=0.8, color="tab:brown",
+                            label="payload")
+                    a2.set_ylabel("payload (t)")
         for e in base.events:
             for a in ax:
                 if e.kind == "estop":

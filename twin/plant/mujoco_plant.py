@@ -264,13 +264,7 @@ class MujocoPlant:
         self._rope_bias = m.actuator_biasprm[self.rope_forces, :3]              # views
         self._rope_len = self.data.actuator_length[self.rope_forces]
         self._rope_vel = self.data.actuator_velocity[self.rope_forces]
-        # a contiguous copy of the elements' [b0, b1, b2] (rows), kept with the model's
-        nv_f = len(self.vert_force)
-        self._rope_bias_t = np.ascontiguousarray(self._rope_bias.T)
-        self._vert_bias_t = self._rope_bias_t[:, :nv_f]                     # views
-        self._cat_bias_t = self._rope_bias_t[0]
-        self._cat_local = tuple(int(i) - first for i in self.cat_drum_force)
-        self._rope_tmp = np.zeros(self._rope_bias_t.shape[1])
+        self._rope_force = self.data.actuator_force[self.rope_forces]
         self.last_min_force = math.inf
         self._link_kc = (p.link_stiffness_n_m, p.link_damping_n_s_m)
         self._qvel = self.data.qvel
@@ -379,7 +373,11 @@ class MujocoPlant:
         F_ema = k_ema (stretch - offset) + c rate."""
         buf = self._buf
         np.matmul(self._w, self._sd_t, out=buf[:6])
-        np.maximum(buf[0], 0.0, out=buf[0])
+        tension = buf[0]
+        if tension[0] < 0.0:               # the links' clamp (scalar tests: ~10x cheaper
+            tension[0] = 0.0               # than a ufunc on two numbers)
+        if tension[1] < 0.0:
+            tension[1] = 0.0
         if self._ema_offset:
             buf[5] -= self.p.ema_stiffness_n_m * self.ema_springlength
         buf[6] = self._act
@@ -418,13 +416,11 @@ class MujocoPlant:
         return np.maximum(b[:, 0] + b[:, 1] * ln + b[:, 2] * vel, 0.0)
 
     def min_segment_force(self) -> float:
-        """The smallest element force at the present state, N (0 = something is slack);
-        kept as ``last_min_force`` for the adaptive step's slack test."""
-        b, tmp = self._rope_bias_t, self._rope_tmp
-        np.multiply(b[1], self._rope_len, out=tmp)
-        tmp += b[0]
-        tmp += b[2] * self._rope_vel
-        self.last_min_force = f = max(float(tmp.min()), 0.0)
+        """The smallest element force, N (0 = something is slack), as MuJoCo applied it over
+        the last physics step (``actuator_force``: one step before the sample instant; a
+        reduction over a view, ~1.5 us, where evaluating the law at the instant cost ~8 us
+        per sample); kept as ``last_min_force`` for the adaptive step's slack test."""
+        self.last_min_force = f = float(self._rope_force.min())
         return f
 
     def skip_position(self) -> float:
@@ -463,9 +459,7 @@ class MujocoPlant:
         d(M)/dt terms of the varying rope mass are neglected)."""
         m, n2 = self.model, 2 * self._n
         stretch, mass = self._vert
-        bias = row[:3 * n2].reshape(n2, 3)
-        self._vert_bias[:] = bias
-        self._vert_bias_t[:] = bias.T
+        self._vert_bias[:] = row[:3 * n2].reshape(n2, 3)
         m.tendon_armature[stretch] = row[3 * n2:4 * n2]
         m.tendon_armature[mass] = row[4 * n2:5 * n2]
         self._weight_bias[:] = row[5 * n2:]
@@ -485,9 +479,6 @@ class MujocoPlant:
         (left, right), bias = self._cat_drum, self._bias0
         bias[left] = row[0]
         bias[right] = row[1]
-        local = self._cat_bias_t
-        local[self._cat_local[0]] = row[0]
-        local[self._cat_local[1]] = row[1]
 
     def set_winding_offsets(self, delta: np.ndarray) -> None:
         """Extra rope length wound onto each drum groove (2,), m."""

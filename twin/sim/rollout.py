@@ -34,7 +34,8 @@ class Rollout:
     (preset, controller, plant, seed, duration_s, control_period_s, timestep_s, ...);
     ``wall_s`` the wall time of the stepping; ``params`` the parameter set;
     ``min_segment_tension_n`` (n,) the smallest force of any tension-only rope element
-    (segments and load-cell links) at each sample instant (0 where something is slack);
+    (segments and load-cell links) at each sample (0 where something is slack; on the MuJoCo
+    plant as applied over the last physics step before the sample instant);
     ``payload_kg`` (n,) the
     payload added by load events.
     """
