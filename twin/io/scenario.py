@@ -183,7 +183,9 @@ class Scenario:
 
 def build_profile(table: dict[str, Any], p: PlantParams) -> Profile:
     """A Profile from a ``[profile]`` table (checked; missing keys from ``p``'s ``hoist_*``
-    fields; ``csv`` read here)."""
+    fields; ``csv`` read here). An s-curve without ``jerk_m_s3`` ramps its acceleration up in
+    2 s (jerk = accel / 2 s), a typical winder's jerk limit; trips in a sequence rest
+    ``dwell_s`` = 10 s between them unless given."""
     kind = table.get("kind", "trapezoid")
     if kind == "table":
         extra = sorted(set(table) - {"kind", "time_s", "position_m", "csv"})

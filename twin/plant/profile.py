@@ -293,16 +293,14 @@ class Profile:
             acc = np.where(inside, f.derivative(2)(np.clip(t, tt[0], tt[-1])), 0.0)
             return s, vel, acc
         s, vel, acc = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
-        base = 0.0
         for start, d in zip(self.trip_starts(), self.distance_m, strict=True):
             si, vi, ai = trip(t - start, d, self.speed_m_s, self.accel_m_s2, self.jerk)
             s += si
             vel += vi
             acc += ai
-            base += d
         return s, vel, acc
 
-    def travel_range_m(self, samples: int = 20001) -> tuple[float, float]:
+    def travel_range_m(self) -> tuple[float, float]:
         """(lowest, highest) skip travel of the profile, m."""
         if self.kind == "table":
             s = np.array(self.position_m) - self.position_m[0]
@@ -522,10 +520,10 @@ class DrumSchedule:
     def build(cls, p: PlantParams, times: np.ndarray, rng: np.random.Generator,
               profile: Profile | None = None, events: tuple[Event, ...] = ()) -> DrumSchedule:
         profile = Profile.from_params(p) if profile is None else profile
-        s, v, _ = profile.motion(times)
+        s, v, a = profile.motion(times)
         stops = sorted((e for e in events if isinstance(e, Estop)), key=lambda e: e.time)
         if stops:
-            s, v, _ = apply_estop(s, v, _, times, profile, stops[0])
+            s, v, a = apply_estop(s, v, a, times, profile, stops[0])
         r1, r2 = p.drum_radii_m
         if p.drum_turns_per_layer > 0 and p.layer_rise_m != 0:
             theta = drum_angle(p, s)
