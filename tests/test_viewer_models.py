@@ -81,7 +81,7 @@ def test_schedule_inputs_are_grouped_out_of_sight_and_ropes_are_drawn():
     names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
     visible = {n for n, g in zip(names, m.actuator_group, strict=True) if shown[g]}
     assert visible == {"left_ema_motor", "right_ema_motor"}
-    assert set(names) - visible == set(export.schedule_actuators())
+    assert set(names) - visible == set(export.schedule_actuators(m))
     # the EMA control is the current about the holding current, within +/- i_max in all
     i_max = PRESETS["lab"].current_limit_a
     for side in ("left", "right"):

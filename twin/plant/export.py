@@ -47,11 +47,15 @@ def _g(x: float) -> str:
     return f"{x:.17g}"
 
 
-def schedule_actuators() -> tuple[str, ...]:
-    """Actuators that the twin's schedules drive and a user of the viewer should not."""
-    return ("drum_servo", "skip_load_offset",
-            *(f"{s}_{what}" for what in ("resistance_fault", "static_weight",
-                                         "vertical_rope_weight") for s in SIDES))
+USER_ACTUATORS = tuple(f"{s}_ema_motor" for s in SIDES)
+
+
+def schedule_actuators(m: mujoco.MjModel) -> tuple[str, ...]:
+    """Every actuator but the EMA motors: what the twin's schedules drive (drum servo, weights,
+    load offset, fault inputs, guide drag) and the ropes' tension-only force elements, none of
+    which a user of the viewer should move."""
+    names = (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu))
+    return tuple(n for n in names if n not in USER_ACTUATORS)
 
 
 def _insert(xml: str, tag: str, name: str, attrs: str) -> str:
@@ -60,6 +64,15 @@ def _insert(xml: str, tag: str, name: str, attrs: str) -> str:
     xml, count = pattern.subn(rf"\1 {attrs}", xml)
     if count != 1:
         raise KeyError(f"expected one <{tag} name={name!r}> in the MJCF, found {count}")
+    return xml
+
+
+def _insert_any(xml: str, tags: tuple[str, ...], name: str, attrs: str) -> str:
+    """:func:`_insert` on the one element of any of ``tags`` named ``name``."""
+    pattern = re.compile(rf'(<(?:{"|".join(tags)})\s+name="{re.escape(name)}")')
+    xml, count = pattern.subn(rf"\1 {attrs}", xml)
+    if count != 1:
+        raise KeyError(f"expected one actuator named {name!r} in the MJCF, found {count}")
     return xml
 
 
@@ -109,10 +122,9 @@ def viewer_xml(xml: str, p: PlantParams, qpos: np.ndarray,
                           f'biastype="affine" biasprm="{_g(i_hold)} 0 0"')
             xml = _set_attr(xml, "general", motor, "ctrlrange",
                             f"{_g(-i_max - i_hold)} {_g(i_max - i_hold)}")
-    for name in schedule_actuators():
-        if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name) >= 0:
-            xml = re.sub(rf'(<(?:general|motor)\s+name="{name}")', rf'\1 group="{SCHEDULE_GROUP}"',
-                         xml, count=1)
+    for name in schedule_actuators(m):
+        if m.actuator_group[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)] < 3:
+            xml = _insert_any(xml, ("general", "motor"), name, f'group="{SCHEDULE_GROUP}"')
     return _display_ropes(xml, p) if display_ropes else xml
 
 

@@ -19,7 +19,15 @@ f. (when the preset has drivetrain friction) open-loop stick-slip: a sine curren
    above breakaway on the left EMA, drum at rest: the tension difference. This is the regime
    the friction closed loop lives in (currents held at breakaway between slips), compared
    trace by trace.
-Cases b, c and d run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
+g. slack and snatch: an emergency stop hard enough (lab 30 m/s^2, deep shaft 5 m/s^2) that
+   the load cells go slack and snatch: the stop's transient up to the first slack sample, the
+   first slack interval and the first snatch peak;
+h. an emergency stop at full speed (lab 0.5 m/s^2 after 50 ms, deep shaft 2.5 m/s^2 after
+   0.2 s): both tensions;
+i. loading: a quarter of the conveyance's mass added over 0.5 s (deep shaft 5 s), drum at
+   rest: both tensions;
+j. a lowering trip (the preset's trapezoid, negative distance): both tensions.
+Cases b, c, d and g-j run without drivetrain friction: SPEC's EMA (eqs 7-9) has none (in c the
 braked rotors carry it no load anyway). The closed loop with friction is chaotic run by run
 and is checked over seeds instead (tests/test_ode.py; the results: docs/validation.md).
 """
@@ -43,6 +51,7 @@ from twin.plant import modes, ode_plant
 from twin.plant.faults import condition_faults
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.params import PlantParams, design_model, preset
+from twin.plant.profile import Estop, LoadChange, Profile
 from twin.sim.rollout import Rollout
 from twin.sim.runner import run
 
@@ -244,7 +253,126 @@ def case_stick_slip(p: PlantParams) -> dict[str, Any]:
                  mujoco_rms_n=mj.metrics()["rms_n"], ode_rms_n=od.metrics()["rms_n"])
 
 
-CASES = ("a", "b", "c", "d", "e", "f")
+CASES = ("a", "b", "c", "d", "e", "f", "g", "h", "i", "j")
+
+
+# Operations cases (g-j): the same schedules on both plants, brakes on (``none``), drivetrain
+# friction off (the braked rotors carry it no load), seed 0. Per preset: the hoisting cruise
+# instant of the emergency stops and the loading payload.
+OPS = {"lab": {"stop_at_s": 3.0, "slack_decel": 30.0, "decel": 0.5, "delay": 0.05,
+               "load_s": 0.5, "after_s": 1.0},
+       "deep-shaft": {"stop_at_s": 25.0, "slack_decel": 5.0, "decel": 2.5, "delay": 0.2,
+                      "load_s": 5.0, "after_s": 6.0}}
+
+
+def _ops_compare(p: PlantParams, name: str, quantity: str, duration: float,
+                 profile: Profile | None, events: tuple, tolerance: float,
+                 reason: str) -> dict[str, Any]:
+    p = _without_drivetrain_friction(p)
+    mj = run(p, NoControl(), [], duration, 0, profile=profile, events=events)
+    od = run(p, NoControl(), [], duration, 0, plant="ode", profile=profile, events=events)
+    n = mj.samples_done
+    err = max(nrmse(mj.tension_n[:n, i], od.tension_n[:n, i]) for i in range(2))
+    m_mj, m_od = mj.metrics(), od.metrics()
+    return _case(name, quantity, err, tolerance, reason,
+                 mujoco_peak_n=m_mj["peak_tension_n"], ode_peak_n=m_od["peak_tension_n"],
+                 mujoco_min_rope_n=m_mj["min_rope_tension_n"],
+                 ode_min_rope_n=m_od["min_rope_tension_n"])
+
+
+SNATCH_WINDOW_S = 0.3           # case g: the first snatch peak is sought this long after
+
+
+def snatch_features(r: Rollout, stop_s: float) -> dict[str, float]:
+    """The first slack interval of the load cells after ``stop_s`` (from the first sample at
+    which either reads zero to the first at which both pull again) and the largest load-cell
+    tension in the SNATCH_WINDOW_S after it; samples (ints) and N. None if no load cell
+    goes slack."""
+    period = r.params.control_period_s
+    k_stop = int(round(stop_s / period))
+    t = r.tension_n[:r.samples_done]
+    low = t.min(axis=1)
+    slack = np.nonzero(low[k_stop:] <= 0.0)[0]
+    if not len(slack):
+        return {}
+    k0 = k_stop + int(slack[0])
+    taut = np.nonzero(low[k0:] > 0.0)[0]
+    k1 = k0 + int(taut[0]) if len(taut) else len(low)
+    peak = float(t[k1:k1 + int(round(SNATCH_WINDOW_S / period))].max()) if k1 < len(low) \
+        else math.nan
+    return {"slack_start": k0, "slack_end": k1, "peak_n": peak}
+
+
+def case_slack_snatch(p: PlantParams, preset_name: str) -> dict[str, Any]:
+    """An emergency stop that slackens the load cells: the stop's transient up to the first
+    slack sample (NRMSE of both tensions), the duration of that first slack interval and the
+    first snatch peak after it (relative errors); the case's value is the largest of the
+    three. Past the first snatch the traces are not compared: on one rope segment the deep
+    shaft's skip then slaps between its two ropes, one taut at a time, a regime in which a
+    snatch peak's timing, and with it any trace-by-trace measure, hangs on its last
+    millisecond."""
+    o = OPS[preset_name]
+    q = _without_drivetrain_friction(p)
+    stop = Estop(time=o["stop_at_s"], decel_m_s2=o["slack_decel"], delay_s=0.0)
+    duration = o["stop_at_s"] + o["after_s"]
+    mj = run(q, NoControl(), [], duration, 0, events=(stop,))
+    od = run(q, NoControl(), [], duration, 0, plant="ode", events=(stop,))
+    f_mj, f_od = snatch_features(mj, stop.time), snatch_features(od, stop.time)
+    name = f"g. slack and snatch: emergency stop at {o['slack_decel']:g} m/s^2 hoisting"
+    quantity = ("max of: F_cn(1), F_cn(2) NRMSE from 0.5 s before the stop to the first slack "
+                "sample; the load cells' first slack interval and first snatch peak, "
+                "relative error")
+    reason = ("5 %: the same clamped law; the ODE locates each taut/slack switch inside its "
+              "interval, MuJoCo acts on it at its step (first order in dt). Measured at the "
+              "default step: lab 0.3 / 0.0 / 2.1 %, deep shaft 0.3 / 0.8 / 0.9 % (transient / "
+              "slack interval / peak; deep shaft at a fixed 0.25 ms: 0.1 / 0.3 / 0.6 %)")
+    if not f_mj or not f_od:
+        return _case(name, "no load cell went slack", math.inf, 0.05, reason)
+    period = q.control_period_s
+    w = slice(max(0, int(round(stop.time / period)) - int(round(0.5 / period))),
+              f_od["slack_start"])
+    transient = max(nrmse(mj.tension_n[w, i], od.tension_n[w, i]) for i in range(2))
+    dur = (f_mj["slack_end"] - f_mj["slack_start"]) / (f_od["slack_end"] - f_od["slack_start"])
+    peak = f_mj["peak_n"] / f_od["peak_n"]
+    err = max(transient, abs(dur - 1), abs(peak - 1))
+    return _case(name, quantity, err, 0.05, reason, transient_nrmse=transient,
+                 slack_interval_error=dur - 1, snatch_peak_error=peak - 1,
+                 mujoco_slack_s=(f_mj["slack_end"] - f_mj["slack_start"]) * period,
+                 ode_slack_s=(f_od["slack_end"] - f_od["slack_start"]) * period,
+                 mujoco_peak_n=f_mj["peak_n"], ode_peak_n=f_od["peak_n"])
+
+
+def case_estop(p: PlantParams, preset_name: str) -> dict[str, Any]:
+    o = OPS[preset_name]
+    stop = Estop(time=o["stop_at_s"], decel_m_s2=o["decel"], delay_s=o["delay"])
+    return _ops_compare(
+        p, f"h. emergency stop at {o['decel']:g} m/s^2 after {o['delay']:g} s, hoisting",
+        "F_cn(1), F_cn(2) through the stop, NRMSE over the ODE trace's range (larger side)",
+        o["stop_at_s"] + o["after_s"], None, (stop,), 0.01,
+        "1 %: same schedules; MuJoCo's step error and its one-step lag of the rope-length "
+        "updates remain (as case c)")
+
+
+def case_load_change(p: PlantParams, preset_name: str) -> dict[str, Any]:
+    o = OPS[preset_name]
+    rest = Profile.from_params(p.replace(hoist_distance_m=0.0))
+    mass = 0.25 * p.skip_mass_kg
+    load = LoadChange(start=0.1, stop=0.1 + o["load_s"], mass_kg=mass)
+    return _ops_compare(
+        p, f"i. loading {mass:.4g} kg over {o['load_s']:g} s, drum at rest",
+        "F_cn(1), F_cn(2), NRMSE over the ODE trace's range (larger side)",
+        0.1 + o["load_s"] + o["after_s"], rest, (load,), 0.01,
+        "1 %: the same mass, inertia and weight schedule; MuJoCo's step error remains")
+
+
+def case_lowering(p: PlantParams) -> dict[str, Any]:
+    down = dataclasses.replace(Profile.from_params(p), distance_m=(-p.hoist_distance_m,))
+    duration = min(RUN_S, down.end_s() + 0.5)
+    return _ops_compare(
+        p, "j. lowering trip, brakes on", f"F_cn(1), F_cn(2) over {duration:g} s of a "
+        f"{p.hoist_distance_m:g} m lowering trapezoid, NRMSE over the ODE trace's range",
+        duration, down, (), 0.01,
+        "1 %: as case c, paying rope out: the vertical segments lengthen")
 
 
 def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = print,
@@ -265,6 +393,10 @@ def run_validation(preset_name: str = "lab", print_fn: Callable[[str], None] = p
         ("e", lambda: case_modes(p))]
     if friction_case and getattr(p, "drivetrain_friction_n_m", 0.0) > 0:
         steps.append(("f", lambda: case_stick_slip(p)))
+    steps += [("g", lambda: case_slack_snatch(p, preset_name)),
+              ("h", lambda: case_estop(p, preset_name)),
+              ("i", lambda: case_load_change(p, preset_name)),
+              ("j", lambda: case_lowering(p))]
     if cases is not None:
         steps = [(letter, step) for letter, step in steps if letter in cases]
     for i, (_, step) in enumerate(steps, 1):
