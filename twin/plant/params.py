@@ -5,6 +5,15 @@ Every field carries its SI unit in its name and, in its metadata, a one-line sou
 assumed, with the reason). Two presets: ``lab`` (the authors' xPC rig) and ``deep-shaft``
 (a full-scale Blair hoist). ``hoist-twin params`` prints the resolved set.
 
+Every field also has a plausible range (``low``/``high`` in its metadata, the ``range`` column
+of the parameter table): a value outside it is refused as bad input naming the field. The
+ranges are plausibility limits, not design limits: they enclose both presets with one to three
+decades of margin, and stop at physical limits where there are some (a fraction in [0, 1], an
+angle in (0, 90] deg, no winder faster than ~20 m/s, no shaft deeper than ~4 km, the Nyquist
+band of the 1 kHz sampling). A combination of values each inside its range can still be refused
+before a run (:func:`validate` here; the physics step, step count and memory a run would need
+in ``twin.sim.runner.check_run``).
+
 Sign conventions (SPEC Sec. 2-3): carriage displacement ``d_s`` and rope-end displacement
 ``d_cn`` are positive up; rope stretches are positive in tension; side 1 = left, 2 = right.
 """
@@ -13,21 +22,26 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from controllers.base import DesignModel
 from twin.errors import BadInput
 
 
 def _f(default: float, source: str, *, low: float | None = 0.0, strict: bool = True,
-       high: float | None = None) -> Any:
-    """A float field with its source and admissible range (``low < x`` if strict)."""
+       high: float | None = None, zero: bool = False) -> Any:
+    """A float field with its source and plausible range: ``low < x`` if ``strict``, else
+    ``low <= x``; ``x <= high``; ``zero``: 0 is accepted too (it means "choose for me")."""
     return field(default=default, metadata={"source": source, "low": low, "strict": strict,
-                                            "high": high})
+                                            "high": high, "zero": zero})
 
 
 def _i(default: int, source: str, *, low: int = 0, high: int | None = None) -> Any:
+    """An integer field with its source and range ``low <= x <= high``."""
     return field(default=default, metadata={"source": source, "low": low, "strict": False,
                                             "high": high, "int": True})
 
@@ -37,89 +51,113 @@ class PlantParams:
     """Resolved plant parameters, SI units. Defaults are the ``lab`` preset."""
 
     # --- environment and discretization -------------------------------------------------
-    gravity_m_s2: float = _f(9.81, "standard gravity")
+    gravity_m_s2: float = _f(9.81, "standard gravity", low=1.0, strict=False, high=30.0)
     rope_segments: int = _i(1, "A: N tendon segments per vertical span (the catenary gets "
                                "the same segment length); N = 1 is exactly SPEC Sec. 2",
-                            low=1, high=256)
+                            low=1, high=128)
     timestep_s: float = _f(0.0, "A: physics step; 0 = choose from the highest segment "
-                                "frequency (omega_max dt <= 0.25)", strict=False)
-    control_period_s: float = _f(1e-3, "P: the xPC target samples at 1 kHz")
+                                "frequency (omega_max dt <= 0.25)",
+                           low=1e-7, strict=False, high=0.1, zero=True)
+    control_period_s: float = _f(1e-3, "P: the xPC target samples at 1 kHz",
+                                 low=1e-4, strict=False, high=0.1)
 
     # --- rope -----------------------------------------------------------------------------
-    rope_linear_density_kg_m: float = _f(0.004, "P: rho_wr = 0.004 kg/m")
-    rope_ea_n: float = _f(2e6, "P: EA = 2e6 N")
+    rope_linear_density_kg_m: float = _f(0.004, "P: rho_wr = 0.004 kg/m",
+                                         low=1e-4, strict=False, high=50.0)
+    rope_ea_n: float = _f(2e6, "P: EA = 2e6 N", low=1e3, strict=False, high=1e10)
     rope_damping_time_s: float = _f(2e-5, "A: Kelvin-Voigt c = tau EA/l; ~1-2 % damping of the "
                                           "rig's 1-2 krad/s rope modes (wire-rope hysteresis)",
-                                    strict=False)
-    vertical_rope_length_m: float = _f(2.5, "A: lab headgear height above the skip at t = 0")
-    catenary_length_m: float = _f(1.5, "A: drum-to-sheave span of a bench rig")
+                                    strict=False, high=0.1)
+    vertical_rope_length_m: float = _f(2.5, "A: lab headgear height above the skip at t = 0",
+                                       low=0.1, strict=False, high=4000.0)
+    catenary_length_m: float = _f(1.5, "A: drum-to-sheave span of a bench rig",
+                                  low=0.1, strict=False, high=500.0)
     catenary_angle_deg: float = _f(45.0, "P: theta_qx = 45 deg", high=90.0)
 
     # --- drum and winding disturbance ----------------------------------------------------
-    drum_radius_m: float = _f(0.1, "A: bench-rig drum, 200 mm diameter")
+    drum_radius_m: float = _f(0.1, "A: bench-rig drum, 200 mm diameter",
+                              low=0.01, strict=False, high=10.0)
     drum_radius_mismatch: float = _f(1e-4, "A: eps_r, a 10 um groove-radius difference",
                                      low=-0.1, strict=False, high=0.1)
     drum_inertia_kg_m2: float = _f(1.0, "A: drum shell plus hoist motor reflected through its "
-                                        "gearbox")
-    drum_servo_bandwidth_hz: float = _f(20.0, "A: stiff hoist speed servo (PD, zeta 0.7)")
+                                        "gearbox", low=1e-3, strict=False, high=1e8)
+    drum_servo_bandwidth_hz: float = _f(20.0, "A: stiff hoist speed servo (PD, zeta 0.7)",
+                                        low=0.01, strict=False, high=200.0)
     crossover_bump_m: float = _f(2e-5, "A: per-revolution rope-crossover length bump "
                                        "(peak-to-peak), phase-shifted between grooves",
-                                 strict=False)
+                                 strict=False, high=0.05)
     winding_noise_m: float = _f(5e-6, "A: rms of the seeded band-limited winding length noise",
-                                strict=False)
-    winding_noise_low_hz: float = _f(0.5, "A: lower edge of the winding noise band")
-    winding_noise_high_hz: float = _f(5.0, "A: upper edge of the winding noise band")
-    hoist_start_s: float = _f(0.5, "A: the drum starts after a short rest", strict=False)
-    hoist_distance_m: float = _f(1.0, "A: skip travel of one lab run", strict=False)
-    hoist_speed_m_s: float = _f(0.1, "A: lab cruise speed")
-    hoist_accel_m_s2: float = _f(0.1, "A: lab acceleration and deceleration")
+                                strict=False, high=0.05)
+    winding_noise_low_hz: float = _f(0.5, "A: lower edge of the winding noise band", high=100.0)
+    winding_noise_high_hz: float = _f(5.0, "A: upper edge of the winding noise band", high=500.0)
+    hoist_start_s: float = _f(0.5, "A: the drum starts after a short rest",
+                              strict=False, high=3600.0)
+    hoist_distance_m: float = _f(1.0, "A: skip travel of one lab run", strict=False, high=4000.0)
+    hoist_speed_m_s: float = _f(0.1, "A: lab cruise speed", low=1e-3, strict=False, high=25.0)
+    hoist_accel_m_s2: float = _f(0.1, "A: lab acceleration and deceleration",
+                                 low=1e-3, strict=False, high=10.0)
 
     # --- headgear sheave, carriage, EMA ----------------------------------------------------
-    sheave_radius_m: float = _f(0.03, "P: r_s = 0.03 m")
-    sheave_inertia_kg_m2: float = _f(0.005, "P: J_s = 0.005 kg m^2")
-    carriage_mass_kg: float = _f(2.0, "A: m_s, sheave + bearing block + slider of the rig")
-    ema_stiffness_n_m: float = _f(2e6, "A: k_ema, small ball screw + support bearings")
+    sheave_radius_m: float = _f(0.03, "P: r_s = 0.03 m", low=5e-3, strict=False, high=5.0)
+    sheave_inertia_kg_m2: float = _f(0.005, "P: J_s = 0.005 kg m^2",
+                                     low=1e-7, strict=False, high=1e6)
+    carriage_mass_kg: float = _f(2.0, "A: m_s, sheave + bearing block + slider of the rig",
+                                 low=0.01, strict=False, high=1e6)
+    ema_stiffness_n_m: float = _f(2e6, "A: k_ema, small ball screw + support bearings",
+                                  low=1e3, strict=False, high=1e11)
     ema_damping_n_s_m: float = _f(200.0, "A: ~5 % structural damping of the carriage mode",
-                                  strict=False)
-    motor_inertia_kg_m2: float = _f(4e-5, "A: J_hs, 400 W servo rotor (~2.6e-5) + gearbox input")
+                                  strict=False, high=1e8)
+    motor_inertia_kg_m2: float = _f(4e-5, "A: J_hs, 400 W servo rotor (~2.6e-5) + gearbox input",
+                                    low=1e-7, strict=False, high=100.0)
     motor_damping_n_m_s_rad: float = _f(1e-3, "A: B_hs, motor + gearbox viscous drag",
-                                        strict=False)
-    motor_pole_pairs: int = _i(4, "P: p = 4", low=1)
-    motor_flux_wb: float = _f(0.32, "P: psi_f = 0.32 Wb")
-    motor_inductance_h: float = _f(2.8e-3, "P: L_d = L_q = 2.8 mH (enters only via the lag)")
+                                        strict=False, high=100.0)
+    motor_pole_pairs: int = _i(4, "P: p = 4", low=1, high=64)
+    motor_flux_wb: float = _f(0.32, "P: psi_f = 0.32 Wb", low=1e-3, strict=False, high=20.0)
+    motor_inductance_h: float = _f(2.8e-3, "P: L_d = L_q = 2.8 mH (enters only via the lag)",
+                                   low=1e-6, strict=False, high=1.0)
     current_loop_time_s: float = _f(5e-4, "A: first-order current-loop lag, ~300 Hz bandwidth "
-                                          "with L = 2.8 mH")
-    current_limit_a: float = _f(3.0, "A: i_max, peak current of a 400 W servo drive")
-    gearbox_ratio: float = _f(0.1, "P: gearbox 1:10 (output/input speed)")
-    screw_lead_m_rad: float = _f(5e-3 / (2 * math.pi), "A: z_bc, 5 mm ball-screw lead per rev")
+                                          "with L = 2.8 mH", low=1e-6, strict=False, high=0.1)
+    current_limit_a: float = _f(3.0, "A: i_max, peak current of a 400 W servo drive",
+                                low=0.01, strict=False, high=1e4)
+    gearbox_ratio: float = _f(0.1, "P: gearbox 1:10 (output/input speed)",
+                              low=1e-4, strict=False, high=1.0)
+    screw_lead_m_rad: float = _f(5e-3 / (2 * math.pi), "A: z_bc, 5 mm ball-screw lead per rev",
+                                 low=1e-5, strict=False, high=0.1)
     drivetrain_friction_n_m: float = _f(0.1, "A: Coulomb drag at the motor shaft: 1:10 size-60 "
                                               "planetary no-load torque ~0.07 + servo motor "
-                                              "~0.02 + screw preload ~0.01 N m", strict=False)
+                                              "~0.02 + screw preload ~0.01 N m",
+                                        strict=False, high=1e4)
     brake_damping_n_m_s_rad: float = _f(1e5, "A: holding brake modelled as a viscous lock; "
-                                             "creep = torque/this")
+                                             "creep = torque/this",
+                                        low=1.0, strict=False, high=1e10)
 
     # --- rope end, tension link, skip -----------------------------------------------------
-    attachment_mass_kg: float = _f(0.5, "A: m_cn, rope clamp + S-type load cell + shackles")
-    link_stiffness_n_m: float = _f(1e6, "A: k_cn, S-type 50 kg load cell + shackle")
+    attachment_mass_kg: float = _f(0.5, "A: m_cn, rope clamp + S-type load cell + shackles",
+                                   low=1e-3, strict=False, high=1e5)
+    link_stiffness_n_m: float = _f(1e6, "A: k_cn, S-type 50 kg load cell + shackle",
+                                   low=1e3, strict=False, high=1e11)
     link_damping_n_s_m: float = _f(70.0, "A: ~5 % damping of the attachment mode",
-                                   strict=False)
+                                   strict=False, high=1e8)
     skip_mass_kg: float = _f(3.62, "D: 2 x 17.76 N / g; mean tension 0.927 N / 5.22 % "
-                                   "(paper Sec. 4)")
-    skip_inertia_kg_m2: float = _f(0.039, "A: J_k of a 0.2 m x 0.3 m box of mass m_k")
-    rope_spacing_m: float = _f(0.2, "A: b, lateral distance of the two rope attachments")
+                                   "(paper Sec. 4)", low=0.01, strict=False, high=2e5)
+    skip_inertia_kg_m2: float = _f(0.039, "A: J_k of a 0.2 m x 0.3 m box of mass m_k",
+                                   low=1e-6, strict=False, high=1e8)
+    rope_spacing_m: float = _f(0.2, "A: b, lateral distance of the two rope attachments",
+                               low=0.01, strict=False, high=10.0)
     guide_stiffness_n_m_rad: float = _f(500.0, "A: k_g, rubber-tyred guide rollers "
-                                              "(2 k_roll (h/2)^2)", strict=False)
+                                              "(2 k_roll (h/2)^2)", strict=False, high=1e10)
     guide_damping_n_m_s_rad: float = _f(1.0, "A: c_g, ~10 % damping of the roll mode",
-                                        strict=False)
+                                        strict=False, high=1e8)
     guide_friction_n: float = _f(0.0, "A: Coulomb guide friction (off on the rig: rollers)",
-                                 strict=False)
-    guide_viscous_n_s_m: float = _f(2.0, "A: viscous guide drag", strict=False)
+                                 strict=False, high=1e6)
+    guide_viscous_n_s_m: float = _f(2.0, "A: viscous guide drag", strict=False, high=1e7)
     load_offset_m: float = _f(0.0, "A: e_k, lateral load offset toward the right rope",
-                              low=None)
+                              low=-5.0, strict=False, high=5.0)
 
     # --- sensors --------------------------------------------------------------------------
-    tension_noise_n: float = _f(0.0, "A: rms load-cell noise (off by default)", strict=False)
-    encoder_counts_per_rev: int = _i(0, "A: encoder quantization, 0 = ideal")
+    tension_noise_n: float = _f(0.0, "A: rms load-cell noise (off by default)",
+                                strict=False, high=1e6)
+    encoder_counts_per_rev: int = _i(0, "A: encoder quantization, 0 = ideal", high=2**30)
 
     # --- not a physical parameter: the preset these values started from -------------------
     preset_name: str = field(default="lab", metadata={"meta": True})
@@ -253,25 +291,36 @@ def design_model(p: PlantParams) -> DesignModel:
         sample_period_s=p.control_period_s)
 
 
+def range_text(name: str) -> str:
+    """The accepted values of field ``name``, e.g. ``[0.01, 1e+06]`` or ``0 or [1e-07, 0.1]``."""
+    meta = FIELDS[name].metadata
+    low, high = meta.get("low"), meta.get("high")
+    fmt = "{:d}" if meta.get("int") else "{:g}"
+    left = "(-inf" if low is None else ("(" if meta.get("strict") else "[") + fmt.format(low)
+    right = "inf)" if high is None else fmt.format(high) + "]"
+    text = f"{left}, {right}"
+    return f"0 or {text}" if meta.get("zero") else text
+
+
 def _check_value(name: str, value: Any, key: str) -> Any:
     meta = FIELDS[name].metadata
     if meta.get("int"):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise BadInput(key, f"must be an integer (got {value!r})")
+        if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+            raise BadInput(key, f"must be an integer in {range_text(name)} (got {value!r})")
+        value = int(value)
     else:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise BadInput(key, f"must be a number (got {value!r})")
+        if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+            raise BadInput(key, f"must be a number in {range_text(name)} (got {value!r})")
         value = float(value)
         if not math.isfinite(value):
-            raise BadInput(key, f"must be finite (got {value!r})")
+            raise BadInput(key, f"must be finite, in {range_text(name)} (got {value!r})")
+        if meta.get("zero") and value == 0.0:
+            return value
     low, high = meta.get("low"), meta.get("high")
-    if low is not None:
-        if meta.get("strict") and not value > low:
-            raise BadInput(key, f"must be > {low:g} (got {value!r})")
-        if not meta.get("strict") and not value >= low:
-            raise BadInput(key, f"must be >= {low:g} (got {value!r})")
-    if high is not None and not value <= high:
-        raise BadInput(key, f"must be <= {high:g} (got {value!r})")
+    inside = (low is None or (value > low if meta.get("strict") else value >= low)) and \
+        (high is None or value <= high)
+    if not inside:
+        raise BadInput(key, f"must be in {range_text(name)} (got {value!r})")
     return value
 
 
@@ -289,19 +338,41 @@ def resolve_overrides(base: PlantParams, overrides: dict[str, Any],
     return params
 
 
+MAX_STEPS_PER_SAMPLE = 1000   # physics steps per control period: dt >= 1 us at 1 kHz
+
+
 def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
-    """Cross-field checks that a single range cannot express."""
+    """Every field in its range, and the cross-field checks that a single range cannot
+    express; BadInput names the field (``prefix`` + name)."""
+    for name in FIELDS:
+        _check_value(name, getattr(p, name), f"{prefix}{name}")
     if p.winding_noise_high_hz <= p.winding_noise_low_hz:
         raise BadInput(f"{prefix}winding_noise_high_hz", "must exceed winding_noise_low_hz")
+    nyquist = 0.5 / p.control_period_s
+    if p.winding_noise_high_hz > nyquist:
+        raise BadInput(f"{prefix}winding_noise_high_hz", f"must not exceed the Nyquist "
+                                                         f"frequency {nyquist:g} Hz of "
+                                                         "control_period_s")
+    if p.timestep_s > p.control_period_s:
+        raise BadInput(f"{prefix}timestep_s", "must not exceed control_period_s")
     ratio = p.control_period_s / p.timestep_s if p.timestep_s > 0 else 1.0
     if p.timestep_s > 0 and abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise BadInput(f"{prefix}timestep_s", f"control_period_s = {p.control_period_s:g} s "
                                               f"is not a whole multiple of {p.timestep_s:g} s")
-    if p.timestep_s > p.control_period_s:
-        raise BadInput(f"{prefix}timestep_s", "must not exceed control_period_s")
+    if ratio > MAX_STEPS_PER_SAMPLE:
+        raise BadInput(f"{prefix}timestep_s", f"{p.timestep_s:g} s is {round(ratio)} physics "
+                                              f"steps per control period (at most "
+                                              f"{MAX_STEPS_PER_SAMPLE}: >= "
+                                              f"{p.control_period_s / MAX_STEPS_PER_SAMPLE:g} s)")
     if p.hoist_distance_m >= p.vertical_rope_length_m:
         raise BadInput(f"{prefix}hoist_distance_m", "must be shorter than "
                                                     "vertical_rope_length_m")
+    if not abs(p.load_offset_m) < 0.5 * p.rope_spacing_m:
+        # beyond half the spacing one rope would carry more than the whole skip and the
+        # other push: a rope cannot push
+        raise BadInput(f"{prefix}load_offset_m", f"|{p.load_offset_m:g}| m must be less than "
+                                                 f"half rope_spacing_m ({p.rope_spacing_m:g} m)"
+                                                 ": the load must hang between the ropes")
 
 
 def sources() -> dict[str, str]:
@@ -309,11 +380,12 @@ def sources() -> dict[str, str]:
 
 
 def params_markdown(p: PlantParams | None = None) -> str:
-    """The parameter table (name, lab, deep-shaft, source) for models/README.md."""
+    """The parameter table (name, lab, deep-shaft, accepted range, source) for
+    models/README.md."""
     lab, deep = PRESETS["lab"], PRESETS["deep-shaft"]
-    rows = ["| name | lab | deep-shaft | source / reason |", "|---|---|---|---|"]
+    rows = ["| name | lab | deep-shaft | range | source / reason |", "|---|---|---|---|---|"]
     for name, f in FIELDS.items():
         src = f.metadata["source"].replace("|", "/")
         rows.append(f"| `{name}` | {getattr(lab, name):.6g} | {getattr(deep, name):.6g} | "
-                    f"{src} |")
+                    f"{range_text(name)} | {src} |")
     return "\n".join(rows) + "\n"
