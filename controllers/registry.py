@@ -11,6 +11,10 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
+import numbers
+import types
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -50,6 +54,13 @@ class ControllerSpec:
         return self.gains_type is not None
 
     def build(self, model: DesignModel, gains: Any = None) -> Any:
+        if gains is not None:
+            if self.gains_type is None:
+                raise ControllerError(f"{self.name} takes no gains")
+            if not isinstance(gains, self.gains_type):
+                raise ControllerError(f"gains for {self.name!r} must be a "
+                                      f"{self.gains_type.__name__} (got {type(gains).__name__})")
+            check_values(gains, f"gains for {self.name!r}")
         return self.cls(model) if gains is None else self.cls(model, gains)
 
     def gains_from_dict(self, d: Mapping[str, Any]) -> Any:
@@ -60,10 +71,55 @@ class ControllerSpec:
             raise ControllerError(f"gains for {self.name!r} must be a table of values")
         from_dict = getattr(self.gains_type, "from_dict", None)
         try:
-            return from_dict(d) if from_dict else self.gains_type(**d)
+            gains = from_dict(d) if from_dict else self.gains_type(**d)
         except (TypeError, ValueError, AttributeError, KeyError) as e:
             raise ControllerError(f"gains for {self.name!r} do not match its gain set: "
                                   f"{e}") from None
+        check_values(gains, f"gains for {self.name!r}")
+        return gains
+
+
+def check_values(obj: Any, what: str) -> None:
+    """ControllerError unless every field of the dataclass ``obj`` (nested ones too) has a
+    value of its annotated type: finite numbers for ``float``, integers, booleans, tuples of
+    the annotated length. Gains come from files and dicts; a string or NaN in one would fail
+    only inside the run."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        _check_value(getattr(obj, f.name), hints.get(f.name, Any), f"{what}: {f.name}")
+
+
+def _check_value(v: Any, t: Any, where: str) -> None:
+    origin, args = typing.get_origin(t), typing.get_args(t)
+    if t is float:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
+            raise ControllerError(f"{where} must be a finite number (got {v!r})")
+    elif t is int:
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+            raise ControllerError(f"{where} must be an integer (got {v!r})")
+    elif t is bool:
+        if not isinstance(v, bool):
+            raise ControllerError(f"{where} must be true or false (got {v!r})")
+    elif isinstance(t, type) and dataclasses.is_dataclass(t):
+        if not isinstance(v, t):
+            raise ControllerError(f"{where} must be a table of {t.__name__} (got {v!r})")
+        check_values(v, where)
+    elif origin is tuple:
+        if not isinstance(v, tuple) or (Ellipsis not in args and len(v) != len(args)):
+            raise ControllerError(f"{where} must be a list of {len(args)} values (got {v!r})")
+        for i, x in enumerate(v):
+            _check_value(x, args[0] if Ellipsis in args else args[i], f"{where}[{i}]")
+    elif origin in (typing.Union, types.UnionType):
+        if v is None and type(None) in args:
+            return
+        problems = []
+        for option in (a for a in args if a is not type(None)):
+            try:
+                _check_value(v, option, where)
+                return
+            except ControllerError as e:
+                problems.append(str(e))
+        raise ControllerError(problems[0] if problems else f"{where} is not valid ({v!r})")
 
 
 REGISTRY: dict[str, ControllerSpec] = {}
