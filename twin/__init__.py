@@ -21,16 +21,16 @@ campaigns, benchmarks) < ``twin.io`` (command line, scenario files, outputs, rec
 from typing import Any
 
 from twin.api import Simulation, simulate
-from twin.errors import BadInput, SimulationDiverged
+from twin.errors import BadInput, ControllerFailed, SimulationDiverged, SimulationFailed
 from twin.gains.factory import make_controller
 from twin.io.scenario import Scenario
 from twin.plant.faults import Fault, condition_faults
 from twin.plant.params import PRESETS, PlantParams, design_model, preset
 from twin.sim.rollout import Rollout
 
-__all__ = ["BadInput", "Fault", "PRESETS", "PlantParams", "Rollout", "Scenario", "Simulation",
-           "SimulationDiverged", "condition_faults", "design_model", "make_controller",
-           "preset", "record", "simulate"]
+__all__ = ["BadInput", "ControllerFailed", "Fault", "PRESETS", "PlantParams", "Rollout",
+           "Scenario", "Simulation", "SimulationDiverged", "SimulationFailed", "condition_faults",
+           "design_model", "make_controller", "preset", "record", "simulate"]
 
 
 def __getattr__(name: str) -> Any:

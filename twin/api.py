@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from controllers.base import Controller, Measurements
-from twin.errors import BadInput, SimulationDiverged
+from twin.errors import BadInput, SimulationFailed
 from twin.gains.factory import make_controller
 from twin.plant.faults import Fault
 from twin.plant.params import PlantParams
@@ -47,8 +47,11 @@ def simulate(params: PlantParams, controller: Controller | str, *,
     ``controller``: an object satisfying ``controllers.Controller``, or a name (registered,
     or ``package.module:ClassName``) built by :func:`make_controller` with ``gains``.
     ``plant``: ``"mujoco"`` (the twin) or ``"ode"`` (the analytic reference model).
-    Raises ``BadInput`` for invalid input and ``SimulationDiverged`` (carrying the record of
-    what ran as ``.rollout``) if the run blows up.
+    Raises ``BadInput`` for invalid input (checked before anything runs: types, ranges, the
+    physics step, step count and memory the run needs) and ``SimulationFailed`` if the run
+    fails while running (``SimulationDiverged``: it blew up; ``ControllerFailed``: the
+    controller raised or returned non-finite currents), carrying the record of what ran as
+    ``.rollout``. Finite currents beyond +/- ``current_limit_a`` are clipped by the drive.
 
     >>> import twin
     >>> r = twin.simulate(twin.preset("lab"), "pid", duration_s=0.5)
@@ -83,7 +86,7 @@ class Simulation:
                  meta: dict[str, Any] | None = None):
         self.controller = _controller(controller, params, gains, optional=True)
         self.faults = check_run(params, self.controller, faults, duration_s, seed, plant)
-        self.params, self.duration_s, self.seed, self.plant = params, duration_s, seed, plant
+        self.params, self.duration_s, self.seed, self.plant = params, duration_s, int(seed), plant
         self.meta = meta
         self._loop: SampledLoop | None = None
 
@@ -118,8 +121,8 @@ class Simulation:
         return loop.sense().copy()
 
     def step(self, currents: Any = None) -> tuple[Measurements, dict[str, Any]]:
-        """Advance one sample; see the class docstring. Raises ``SimulationDiverged`` (with
-        the record so far as ``.rollout``) if the run blows up."""
+        """Advance one sample; see the class docstring. Raises ``SimulationFailed`` (with
+        the record so far as ``.rollout``) if the run blows up or the controller fails."""
         loop = self._loop
         if loop is None:
             raise RuntimeError("call reset() before step()")
@@ -139,7 +142,7 @@ class Simulation:
         try:
             loop.run_to(k + 1)
             y = loop.sense()
-        except SimulationDiverged as e:
+        except SimulationFailed as e:
             e.rollout = loop.finish(strict=False)
             raise
         info = {"sample": k + 1, "time_s": (k + 1) * loop.period,

@@ -1,4 +1,10 @@
-"""Errors the CLI turns into exit codes: BadInput -> 2 (one line naming the field), others -> 1."""
+"""Errors the CLI turns into exit codes: BadInput -> 2 (one line naming the field), a run that
+failed while running (SimulationFailed: diverged, or its controller failed) -> 1, with
+everything recorded up to the failure written out.
+
+The rule: what can be checked before a run starts is ``BadInput`` and nothing runs; what
+happens while it runs is a ``SimulationFailed`` carrying the record so far (``rollout``) and
+the simulated time of the failure."""
 
 from __future__ import annotations
 
@@ -11,12 +17,35 @@ class BadInput(ValueError):
         self.field = field
 
 
-class SimulationDiverged(RuntimeError):
+class SimulationFailed(RuntimeError):
+    """A run stopped before its end at simulated time ``time_s``; ``rollout`` is set by the
+    loop to the record of the samples done before the failure."""
+
+    def __init__(self, time_s: float, message: str):
+        super().__init__(message)
+        self.time_s = time_s
+        self.rollout = None
+
+
+class SimulationDiverged(SimulationFailed):
     """The simulation blew up; the message gives the simulated time and the quantity."""
 
     def __init__(self, time_s: float, quantity: str, value: float):
-        super().__init__(f"simulation diverged at t = {time_s:.4f} s: {quantity} = {value!r}")
-        self.time_s = time_s
+        super().__init__(time_s, f"simulation diverged at t = {time_s:.4f} s: "
+                                 f"{quantity} = {value!r}")
         self.quantity = quantity
         self.value = value
-        self.rollout = None      # set by the rollout: the samples recorded before the failure
+
+
+class ControllerFailed(SimulationFailed):
+    """The controller raised an exception (the ``__cause__``) or returned currents that are
+    not two finite numbers, at the sample of ``time_s``."""
+
+    def __init__(self, time_s: float, problem: str):
+        super().__init__(time_s, f"controller failed at t = {time_s:.4f} s: {problem}")
+        self.problem = problem
+
+
+class JobInterrupted(RuntimeError):
+    """A long job (a campaign) stopped by its surroundings: its Dask scheduler was lost or a
+    worker process died. The message says what was kept and how to resume; exit 1."""

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from controllers.base import Controller, Measurements
-from twin.errors import SimulationDiverged
+from twin.errors import ControllerFailed, SimulationDiverged, SimulationFailed
 from twin.plant.base import Plant
 from twin.plant.faults import Fault, FaultSchedule
 from twin.plant.mjcf import SIDES
@@ -101,6 +101,7 @@ class SampledLoop:
         plant.prepare(self.drum, self.faults, self.brakes)
         self.k = 0
         self.limit = BLOWUP_FACTOR * max(float(np.abs(eq.tension_n).max()), 1.0)
+        self.current_limit = p.current_limit_a
         self.noise = p.tension_noise_n
         self.quantum = 2 * math.pi / p.encoder_counts_per_rev if p.encoder_counts_per_rev \
             else 0.0
@@ -134,8 +135,26 @@ class SampledLoop:
         plant.apply(k)
         controller = self.controller
         external = self.currents is not None
-        u = self.currents if external else controller.step(k * self.period, y)
-        plant.set_currents(u)
+        if external:
+            u = self.currents
+        else:
+            try:
+                u = controller.step(k * self.period, y)
+            except SimulationFailed:         # the controller reports a failure itself
+                raise
+            except Exception as e:           # the user's code: a failure of the run, at t_k
+                raise ControllerFailed(k * self.period, f"step() raised "
+                                                        f"{type(e).__name__}: {e}") from e
+        # The drive takes two finite currents and clips them to +/- i_max. Checked here, so
+        # that NaN or a value beyond MuJoCo's 1e10 "bad control" limit never reaches the
+        # plant (MuJoCo would zero every control of the step and print a warning).
+        lim = self.current_limit
+        try:
+            a, b = u.tolist() if u.__class__ is np.ndarray else u
+            ok = -lim <= a <= lim and -lim <= b <= lim
+        except (TypeError, ValueError):
+            ok = False
+        plant.set_currents(u if ok else self.limited(k, u))
         self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
             [getattr(y, f.name) for f in dataclasses.fields(y)])
         self.u[k] = u
@@ -146,6 +165,22 @@ class SampledLoop:
         if k % FRAME_EVERY == 0:
             self.rec.frame_qpos[k // FRAME_EVERY] = plant.coordinates()
         self.k = k + 1
+
+    def limited(self, k: int, u: Any) -> np.ndarray:
+        """Currents ``u`` of sample ``k`` that are not two numbers within the limit: clipped
+        to +/- i_max if finite, else ControllerFailed."""
+        try:
+            v = np.asarray(u, dtype=float)
+        except (TypeError, ValueError):
+            v = None
+        if v is None or v.shape != (2,):
+            raise ControllerFailed(k * self.period, f"step() must return two currents (A), "
+                                                    f"left and right (got {u!r})")
+        if not np.all(np.isfinite(v)):
+            side = SIDES[int(np.argmin(np.isfinite(v)))]
+            raise ControllerFailed(k * self.period, f"step() returned a non-finite {side} "
+                                                    f"current command ({u!r})")
+        return np.clip(v, -self.current_limit, self.current_limit)
 
     def check(self, k: int, y: Measurements) -> None:
         """The run has diverged if a rope tension exceeds BLOWUP_FACTOR static tensions."""
@@ -216,14 +251,14 @@ class SampledLoop:
 
 
 def run_loop(loop: SampledLoop) -> Rollout:
-    """Run ``loop`` to the end of its duration and return its record (for a diverged run, the
-    error carries the record of what ran as ``rollout``)."""
+    """Run ``loop`` to the end of its duration and return its record (for a failed run, the
+    ``SimulationFailed`` carries the record of what ran as ``rollout``)."""
     try:
         with collector_paused():
             loop.run_to(loop.n)
     except BaseException as e:
         rec = loop.finish(strict=False)
-        if isinstance(e, SimulationDiverged):
+        if isinstance(e, SimulationFailed):
             e.rollout = rec
         raise
     return loop.finish()
