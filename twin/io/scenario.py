@@ -4,7 +4,6 @@ validation. Bad input raises ``BadInput`` naming the key; the CLI turns it into 
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -15,7 +14,7 @@ from twin.api import simulate
 from twin.errors import BadInput
 from twin.plant.faults import FAULT_KEYS, KINDS, Fault, condition_faults
 from twin.plant.params import PRESETS, PlantParams, preset, resolve_overrides
-from twin.sim.runner import PLANTS
+from twin.sim.runner import RunFields, check_run
 
 TOP_KEYS = {"preset", "controller", "plant", "duration", "seed", "condition",
             "plant_overrides", "faults"}
@@ -110,8 +109,15 @@ class Scenario:
         out.validate()
         return out
 
-    def validate(self) -> None:
-        if self.preset not in PRESETS:
+    def fault_keys(self, condition_key: str = "condition") -> list[str]:
+        """The key naming each fault of :meth:`fault_list` in messages."""
+        return [f"faults[{i}]" for i in range(len(self.faults))] + \
+            [condition_key] * (len(self.fault_list()) - len(self.faults))
+
+    def validate(self, resources: bool = False) -> None:
+        """Types, ranges and faults (BadInput naming the key); with ``resources``, also what
+        the run would cost (``twin.sim.runner.check_run``: physics step, steps, memory)."""
+        if not isinstance(self.preset, str) or self.preset not in PRESETS:
             raise BadInput("preset", f"unknown preset {self.preset!r} (choose from "
                                      f"{', '.join(PRESETS)})")
         if not isinstance(self.controller, str) or not (
@@ -119,23 +125,12 @@ class Scenario:
             raise BadInput("controller", f"unknown controller {self.controller!r} (choose "
                                          f"from {', '.join(registry.names())}, or "
                                          "package.module:ClassName)")
-        if self.plant not in PLANTS:
-            raise BadInput("plant", f"unknown plant {self.plant!r} (choose from "
-                                    f"{', '.join(PLANTS)})")
-        if isinstance(self.duration, bool) or not isinstance(self.duration, int | float) or \
-                not (math.isfinite(self.duration) and self.duration > 0):
-            raise BadInput("duration", f"must be a positive number of seconds "
-                                       f"(got {self.duration!r})")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise BadInput("seed", f"must be an integer >= 0 (got {self.seed!r})")
         if self.condition is not None:
             condition_faults(self.condition)
-        for i, f in enumerate(self.fault_list()):
-            f.validate(self.duration, f"faults[{i}]" if i < len(self.faults) else "condition")
         p = self.params()
-        if round(self.duration / p.control_period_s) < 1:
-            raise BadInput("duration", f"{self.duration!r} s is shorter than one control "
-                                       f"period ({p.control_period_s:g} s)")
+        check_run(p, None, self.fault_list(), self.duration, self.seed, self.plant,
+                  fields=RunFields(params="plant_overrides.", duration="duration"),
+                  fault_keys=self.fault_keys(), resources=resources)
 
     def simulate(self, gains: Any = None):
         """Run the scenario (``twin.simulate``) and return the Rollout."""

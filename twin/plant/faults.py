@@ -4,7 +4,9 @@ Kinds, on either actuator, active for ``start <= t < stop``:
 
 * ``efficiency``  f_af2 = -z_mulf i_q: torque per unit current becomes (1 - z_mulf); the
   measured current is unchanged (the deviation is inside the drive). magnitude in [0, 1].
-* ``resistance``  f_af1 = z_addf sin(5 pi (t - start)), N m, opposing positive rotation.
+* ``resistance``  f_af1 = z_addf sin(5 pi (t - start)), N m, opposing positive rotation;
+  z_addf in [0, K_t i_max], at most the peak torque the drive can produce (a larger opposing
+  torque overpowers the motor whatever the controller does: that is a ``stuck`` rotor).
 * ``transmission`` f_af3 = 1 - magnitude, magnitude in [0, 1); the nut is re-based when the
   fault switches so the EMA force is continuous.
 * ``stuck``       the holding brake engages on that rotor (magnitude ignored).
@@ -13,7 +15,9 @@ Kinds, on either actuator, active for ``start <= t < stop``:
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +37,8 @@ class Fault:
     ``magnitude``: efficiency: z_mulf in [0, 1] (1 = no torque); resistance: z_addf >= 0,
     N m (the amplitude of the 5 pi rad/s sine); transmission: the loss in [0, 1), f_af3 =
     1 - magnitude; stuck: ignored. Checked on construction (BadInput naming the field);
-    the window is checked against the run by :meth:`validate`.
+    the window against the run and the resistance against the drive's peak torque by
+    :meth:`validate`.
 
     >>> Fault("right", "efficiency", 0.6, 2.5, 4.0).kind
     'efficiency'
@@ -58,7 +63,7 @@ class Fault:
                                           f"(got {self.kind!r})")
         for name in ("magnitude", "start", "stop"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float):
+            if isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Real):
                 raise BadInput(f"{key}.{name}", f"must be a number (got {v!r})")
             if not math.isfinite(v):
                 raise BadInput(f"{key}.{name}", f"must be finite (got {v!r})")
@@ -78,12 +83,20 @@ class Fault:
             raise BadInput(f"{key}.stop", f"must be > start (got start {self.start!r}, "
                                           f"stop {self.stop!r})")
 
-    def validate(self, duration: float, key: str = "faults") -> None:
-        """The fault and its window inside a run of ``duration`` s."""
+    def validate(self, duration: float, key: str = "faults", params: Any = None) -> None:
+        """The fault and its window inside a run of ``duration`` s; with ``params`` (a
+        ``PlantParams``), a resistance amplitude within the drive's peak torque K_t i_max."""
         self.check(key)
         if self.stop > duration:
             raise BadInput(f"{key}.stop", f"window [{self.start:g}, {self.stop:g}] s lies "
                                           f"outside the run [0, {duration:g}] s")
+        if params is not None and self.kind == "resistance":
+            peak = params.torque_constant_n_m_a * params.current_limit_a
+            if self.magnitude > peak:
+                raise BadInput(f"{key}.magnitude", f"resistance amplitude z_addf must be in "
+                                                   f"[0, {peak:.4g}] N m, the drive's peak "
+                                                   f"torque K_t i_max (got {self.magnitude!r}; "
+                                                   "a jammed rotor is kind = \"stuck\")")
 
 
 def condition_faults(condition: int, duration: float | None = None) -> list[Fault]:

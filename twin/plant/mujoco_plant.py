@@ -7,6 +7,7 @@ run-time updates (rope lengths, winding disturbance, faults) and the stepping be
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 
@@ -77,9 +78,11 @@ def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (k + k.T), mass
 
 
+@functools.lru_cache(maxsize=32)
 def highest_frequency_rad_s(p: PlantParams) -> float:
     """omega_max of the undamped model (drum and rotors free), from K v = w^2 M v, at the
-    shortest vertical rope of the run (the end of the hoist), where segments are stiffest."""
+    shortest vertical rope of the run (the end of the hoist), where segments are stiffest.
+    Cached per parameter set: a run's checks and its plant ask for the same one."""
     shortest = dataclasses.replace(
         p, vertical_rope_length_m=p.vertical_rope_length_m - p.hoist_distance_m)
     m = dispatch.compile_xml(build_xml(shortest, 1e-4))

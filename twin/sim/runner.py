@@ -1,22 +1,69 @@
-"""Running a controller on a plant: build the plant, check the run, drive the sampled loop."""
+"""Running a controller on a plant: build the plant, check the run, drive the sampled loop.
+
+:func:`check_run` is the one gate every run passes (``twin.simulate``, ``twin.Simulation``,
+``hoist-twin run``, ``table2``, campaigns): types and ranges, then what the run would cost,
+before anything is built. Resource bounds (refused as bad input naming the field):
+
+* the physics step: at most ``MAX_STEPS_PER_SAMPLE`` MuJoCo steps per control period (the
+  step follows the stiffest rope segment, so absurd stiffness or mass, or too many segments,
+  would otherwise need millions of steps per sample);
+* at most ``MAX_PHYSICS_STEPS`` MuJoCo steps per run (~1.5 h of compute for the lab model);
+* the run's records must fit in half of this machine's physical memory (``memory_budget``),
+  estimated per sample by :func:`run_bytes`.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from typing import Any
+import numbers
+import os
+from collections.abc import Iterable, Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.linalg
 
 from controllers.base import Controller, check_controller
 from twin.errors import BadInput
 from twin.plant.base import Plant
 from twin.plant.faults import Fault
-from twin.plant.mujoco_plant import MujocoPlant
+from twin.plant.mujoco_plant import MujocoPlant, choose_timestep, highest_frequency_rad_s
 from twin.plant.ode_plant import OdePlant
-from twin.plant.params import PlantParams, require_params
+from twin.plant.params import (
+    FIELDS,
+    MAX_STEPS_PER_SAMPLE,
+    PRESETS,
+    PlantParams,
+    require_params,
+)
 from twin.sim.loop import SampledLoop, run_loop
 from twin.sim.rollout import Rollout
 
 PLANTS = ("mujoco", "ode")
+MAX_PHYSICS_STEPS = 10**9
+# Peak memory of a run per control sample (records, per-sample model tables, the winding
+# noise's temporaries), from tracemalloc over 1 s and 3 s AFODST runs (the registered
+# controller with the most telemetry): MuJoCo lab 1.31 kB, deep shaft (16 segments) 2.77 kB,
+# of which the per-sample rope table is 8 (8 N + 2) B; ODE lab 18.7 kB (scipy's LSODA work
+# arrays, kept until the run ends because the loop pauses the cyclic collector). Rounded up;
+# tests/test_robust.py checks that the estimate covers the measured peak.
+BYTES_PER_SAMPLE = {"mujoco": 1500, "ode": 24000}
+BYTES_PER_TABLE_FLOAT = 16          # the per-sample rope table and its temporary
+
+
+class RunFields(NamedTuple):
+    """What the user calls each input of a run, for the messages: the API's names by
+    default; the scenario keys or command-line flags when the run comes from those."""
+
+    params: str = "params."
+    duration: str = "duration_s"
+    seed: str = "seed"
+    plant: str = "plant"
+    controller: str = "controller"
+    faults: str = "faults"
+
+
+API_FIELDS = RunFields()
 
 
 def make_plant(p: PlantParams, plant: str = "mujoco", **options: Any) -> Plant:
@@ -29,33 +76,132 @@ def make_plant(p: PlantParams, plant: str = "mujoco", **options: Any) -> Plant:
     raise BadInput("plant", f"must be one of {', '.join(PLANTS)} (got {plant!r})")
 
 
+def memory_budget() -> int:
+    """Bytes a run's records may take: half of the physical memory (8 GiB if unknown)."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        total = 16 * 2**30
+    return total // 2
+
+
+def run_bytes(p: PlantParams, samples: int, plant: str) -> int:
+    """Estimated peak memory of a run of ``samples`` control samples, bytes."""
+    per = BYTES_PER_SAMPLE[plant]
+    if plant == "mujoco":
+        per += BYTES_PER_TABLE_FLOAT * (8 * p.rope_segments + 2)
+    return samples * per
+
+
+def _changed(p: PlantParams) -> list[str]:
+    """The fields in which ``p`` differs from its preset (what the user set)."""
+    base = PRESETS.get(p.preset_name)
+    if base is None:
+        return []
+    return [n for n in FIELDS if getattr(p, n) != getattr(base, n)]
+
+
+def _model_field(p: PlantParams, prefix: str) -> str:
+    changed = _changed(p)
+    if len(changed) == 1:
+        return f"{prefix}{changed[0]}"
+    if changed:
+        return f"{prefix}({', '.join(changed)})"
+    return prefix.rstrip(".") or "params"
+
+
+def check_model(p: PlantParams, plant: str, prefix: str = "params.") -> int:
+    """Refuse a parameter set whose model cannot be built or would need more than
+    ``MAX_STEPS_PER_SAMPLE`` physics steps per control period; return the steps per period
+    (1 for the ODE, which has no fixed step). The stiffest mode comes from the compiled
+    MJCF for both plants: they are built from the same parameters."""
+    field = _model_field(p, prefix)
+    try:
+        w = highest_frequency_rad_s(p)
+        dt = choose_timestep(p, f"{prefix}timestep_s")
+    except BadInput:
+        raise
+    except (ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgError) as e:
+        # the XML compiler or the eigensolver gave up on these values (nesting depth, a
+        # mass matrix that is not positive definite, ...)
+        raise BadInput(field, f"the model cannot be built from these values: "
+                              f"{str(e).splitlines()[0] if str(e) else type(e).__name__}"
+                       ) from None
+    if not (math.isfinite(w) and math.isfinite(dt) and dt > 0):
+        raise BadInput(field, "the model's stiffest mode is not finite: check the stiffness "
+                              "and mass values")
+    steps = int(round(p.control_period_s / dt))
+    if plant == "mujoco" and steps > MAX_STEPS_PER_SAMPLE:
+        raise BadInput(field, f"the stiffest mode ({w / (2 * math.pi):.3g} Hz) needs a "
+                              f"physics step of {dt:.3g} s, {steps} steps per "
+                              f"{p.control_period_s:g} s control period (at most "
+                              f"{MAX_STEPS_PER_SAMPLE}); fewer rope_segments, a longer "
+                              "shortest rope, or softer/heavier segments lower it")
+    return steps if plant == "mujoco" else 1
+
+
+def check_budget(p: PlantParams, duration_s: float, plant: str,
+                 fields: RunFields = API_FIELDS) -> int:
+    """Refuse a run too short for one sample, or whose records or physics steps exceed the
+    bounds (module docstring); return its number of samples."""
+    n = round(duration_s / p.control_period_s)
+    if n < 1:
+        raise BadInput(fields.duration, f"{duration_s!r} s is shorter than one control period "
+                                        f"({p.control_period_s:g} s)")
+    need, budget = run_bytes(p, n, plant), memory_budget()
+    if need > budget:
+        longest = budget / run_bytes(p, 1, plant) * p.control_period_s
+        raise BadInput(fields.duration, f"a {duration_s:g} s run is {n:.3g} samples, whose "
+                                        f"records need ~{need / 2**30:.3g} GiB, more than "
+                                        f"{budget / 2**30:.3g} GiB (half this machine's "
+                                        f"memory): at most {longest:.4g} s on the {plant} "
+                                        "plant")
+    steps = check_model(p, plant, fields.params)
+    if n * steps > MAX_PHYSICS_STEPS:
+        longest = MAX_PHYSICS_STEPS / steps * p.control_period_s
+        raise BadInput(fields.duration, f"a {duration_s:g} s run needs {n * steps:.3g} physics "
+                                        f"steps (at most {MAX_PHYSICS_STEPS:.0e}): at most "
+                                        f"{longest:.4g} s at {steps} steps per sample")
+    return n
+
+
 def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fault],
-              duration_s: float, seed: int, plant: str) -> list[Fault]:
-    """Refuse what cannot run, naming the field, before anything is built."""
-    require_params(p)
-    if plant not in PLANTS:
-        raise BadInput("plant", f"must be one of {', '.join(PLANTS)} (got {plant!r})")
-    if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or \
-            not math.isfinite(duration_s) or duration_s <= 0:
-        raise BadInput("duration_s", f"must be a positive number of seconds (got "
-                                     f"{duration_s!r})")
-    if round(duration_s / p.control_period_s) < 1:
-        raise BadInput("duration_s", f"{duration_s!r} s is shorter than one control period "
-                                     f"({p.control_period_s:g} s)")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise BadInput("seed", f"must be an integer >= 0 (got {seed!r})")
+              duration_s: float, seed: int, plant: str, fields: RunFields = API_FIELDS,
+              fault_keys: Sequence[str] | None = None, resources: bool = True) -> list[Fault]:
+    """Refuse what cannot run, naming the field (``fields``; ``fault_keys`` names each fault),
+    before anything is built: types, ranges, the faults against the run and the drive, and
+    (with ``resources``) the run's physics step, step count and memory (module docstring).
+    Returns the faults as a list."""
+    require_params(p, fields.params.rstrip(".") or "params")
+    if not isinstance(plant, str) or plant not in PLANTS:
+        raise BadInput(fields.plant, f"must be one of {', '.join(PLANTS)} (got {plant!r})")
+    if isinstance(duration_s, bool | np.bool_) or not isinstance(duration_s, numbers.Real) \
+            or not math.isfinite(duration_s) or duration_s <= 0:
+        raise BadInput(fields.duration, f"must be a positive number of seconds (got "
+                                        f"{duration_s!r})")
+    if isinstance(seed, bool | np.bool_) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise BadInput(fields.seed, f"must be an integer >= 0 (got {seed!r})")
     if controller is not None:
         try:
             check_controller(controller)
         except TypeError as e:
-            raise BadInput("controller", str(e)) from None
+            raise BadInput(fields.controller, str(e)) from None
     if isinstance(faults, Fault):
         faults = [faults]
+    if isinstance(faults, str | bytes) or not isinstance(faults, Iterable):
+        raise BadInput(fields.faults, f"must be a list of twin.Fault (got "
+                                      f"{type(faults).__name__})")
     out = list(faults)
     for i, f in enumerate(out):
+        key = fault_keys[i] if fault_keys is not None else f"{fields.faults}[{i}]"
         if not isinstance(f, Fault):
-            raise BadInput(f"faults[{i}]", f"must be a twin.Fault (got {type(f).__name__})")
-        f.validate(duration_s, f"faults[{i}]")
+            raise BadInput(key, f"must be a twin.Fault (got {type(f).__name__})")
+        f.validate(duration_s, key, p)
+    if resources:
+        check_budget(p, float(duration_s), plant, fields)
+    elif round(duration_s / p.control_period_s) < 1:
+        raise BadInput(fields.duration, f"{duration_s!r} s is shorter than one control period "
+                                        f"({p.control_period_s:g} s)")
     return out
 
 
@@ -67,5 +213,5 @@ def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
     return the record. The same inputs and seed give identical results, in any thread."""
     faults = check_run(p, controller, faults, duration_s, seed, plant)
     loop = SampledLoop(make_plant(p, plant, **plant_options), controller, faults, duration_s,
-                       seed, meta, telemetry_keys)
+                       int(seed), meta, telemetry_keys)
     return run_loop(loop)
