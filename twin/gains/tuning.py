@@ -35,7 +35,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,6 +51,7 @@ from twin.gains.store import stored_gains, write_gains_file
 from twin.plant.faults import Fault
 from twin.plant.params import PRESETS, PlantParams, design_model
 from twin.plant.profile import hoist_distance
+from twin.pool import process_pool
 from twin.sim.metrics import json_value
 from twin.sim.runner import run
 
@@ -186,7 +187,7 @@ def _score_all(fn: Callable[[Any], float], jobs: list, executor: Executor | None
                progress: Callable[[int, int], None] | None) -> list[float]:
     """Score ``jobs`` with ``fn`` on ``executor`` (a 2-process pool if None), in order."""
     own = executor is None
-    ex = executor or ProcessPoolExecutor(max_workers=2)
+    ex = executor or process_pool(2)
     try:
         scores = []
         for i, score in enumerate(ex.map(fn, jobs)):
@@ -236,7 +237,7 @@ def tune_de(name: str, base: Any, budget: int, spec: Objective, executor: Execut
     pop = 2 * len(box)
     generations = max(0, budget // pop - 1)
     own = executor is None
-    ex = executor or ProcessPoolExecutor(max_workers=2)
+    ex = executor or process_pool(2)
     done = [0]
 
     def mapper(fn, xs):

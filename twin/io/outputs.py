@@ -1,17 +1,18 @@
-"""Writers for CONTRACT's outputs: ``run --json`` and ``run --trace`` CSV."""
+"""Writers for CONTRACT's outputs: ``run --json`` and ``run --trace`` CSV, each written
+atomically (``twin.files``); a run that failed writes them too, up to the failure."""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
-import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from twin.sim.metrics import json_value  # noqa: F401  (re-exported for the writers)
+from twin import files
+from twin.errors import SimulationFailed
+from twin.sim.metrics import json_value
 from twin.sim.rollout import Rollout
 
 TRACE_COLUMNS = ("time_s", "tension_left_n", "tension_right_n", "tension_diff_n",
@@ -25,6 +26,7 @@ TRACE_COLUMNS = ("time_s", "tension_left_n", "tension_right_n", "tension_diff_n"
 
 
 def run_summary(r: Rollout) -> dict[str, Any]:
+    """``run --json``'s document (CONTRACT)."""
     meta = r.meta
     sim_s = r.samples_done * meta.get("control_period_s", 1e-3)
     return {
@@ -32,12 +34,24 @@ def run_summary(r: Rollout) -> dict[str, Any]:
         "plant": meta.get("plant"), "condition": meta.get("condition"),
         "seed": meta.get("seed"), "duration_s": meta.get("duration_s"),
         "samples": r.samples_done,
-        "metrics": r.metrics(),
+        "metrics": r.metrics() if r.samples_done else None,
         "static_tension_n": [float(x) for x in r.static_tension_n],
         "wall_s": r.wall_s,
         "realtime_factor": sim_s / r.wall_s if r.wall_s > 0 else None,
         "timestep_s": meta.get("timestep_s"),
     }
+
+
+def failed_summary(r: Rollout, error: SimulationFailed) -> dict[str, Any]:
+    """:func:`run_summary` of the samples done before ``error``, with the error, its kind
+    (``diverged`` or ``controller``) and the simulated time it happened at. The metrics are
+    over the samples done (none: null)."""
+    out = run_summary(r)
+    if out["metrics"] is not None:
+        out["metrics"] = {k: json_value(v) for k, v in out["metrics"].items()}
+    out.update(error=str(error), error_kind=type(error).__name__, failed_at_s=error.time_s,
+               planned_samples=r.samples)
+    return out
 
 
 def trace_table(r: Rollout) -> np.ndarray:
@@ -66,15 +80,13 @@ def write_trace(r: Rollout, path: str) -> None:
     w.writerow(TRACE_COLUMNS)
     for row in table:
         w.writerow(["" if np.isnan(x) else f"{x:.10g}" for x in row])
-    _write_text(path, buf.getvalue())
+    files.write_text(path, buf.getvalue())
 
 
 def write_json(obj: Any, path: str) -> None:
-    _write_text(path, json.dumps(obj, indent=2) + "\n")
+    """``obj`` as JSON to ``path`` (atomically; ``"-"`` = standard output)."""
+    files.write_text(path, json.dumps(obj, indent=2) + "\n")
 
 
-def _write_text(path: str, text: str) -> None:
-    if path == "-":
-        sys.stdout.write(text)
-    else:
-        Path(path).write_text(text)
+def write_text(path: str, text: str) -> None:
+    files.write_text(path, text)

@@ -10,7 +10,8 @@ gives the same numbers on a process pool, on a Dask cluster, alone or in any gri
 The table has one row per case. Rows are appended and flushed as cases finish, so an
 interrupted campaign keeps what it finished, and a rerun on the same CSV (``--resume``, the
 default when the file exists) runs only the missing cases. A diverged rollout is a row with
-``within_regulation`` false and the error text, not a failure of the campaign.
+``within_regulation`` false and the error text, not a failure of the campaign (so is a case whose
+controller failed).
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ import hashlib
 import io
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor, Future, as_completed
@@ -30,12 +30,13 @@ from pathlib import Path
 from typing import Any
 
 from controllers import registry
-from twin.errors import BadInput, SimulationDiverged
+from twin.errors import BadInput, SimulationFailed
+from twin.files import atomic_path
 from twin.gains.factory import make_controller
 from twin.plant.faults import ACTUATORS, KINDS, Fault
-from twin.plant.params import PRESETS, design_model
+from twin.plant.params import PRESETS, PlantParams, design_model
 from twin.sim.metrics import REGULATION_LIMIT, json_value
-from twin.sim.runner import run
+from twin.sim.runner import RunFields, check_run, run
 from twin.studies.executors import case_seed
 
 DEFAULT_CONTROLLERS = registry.tuned_names()
@@ -55,6 +56,7 @@ DEFAULT_LOADS = (1.0,)
 DEFAULT_WINDOW_S = 1.5
 DEFAULT_DURATION_S = 12.0
 DEFAULT_CSV = "campaign.csv"
+MAX_CASES = 100_000          # a grid beyond this is a typo (100 000 12 s cases: ~2 core-weeks)
 
 COLUMNS = ("preset", "duration_s", "window_s", "controller", "kind", "side", "magnitude",
            "onset_s", "load_factor", "skip_mass_kg", "seed", "gains_id", "rms_n", "rss_n",
@@ -123,7 +125,9 @@ class CampaignSpec:
                      case.onset_s + self.window_s)
 
     def validate(self) -> None:
-        """Every case's fault is valid; a bad value names the flag that set it."""
+        """Every case's fault and run is valid (``twin.sim.runner.check_run``: ranges, the
+        drive's peak torque, the physics step, steps and memory of a case); a bad value names
+        the flag that set it."""
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise BadInput("--seed", f"must be an integer >= 0 (got {self.seed!r})")
         if self.preset not in PRESETS:
@@ -151,20 +155,44 @@ class CampaignSpec:
             if not (math.isfinite(t) and 0 <= t and t + self.window_s <= self.duration_s):
                 raise BadInput("--onsets", f"onset {t:g} s: the {self.window_s:g} s window must "
                                            f"lie inside the {self.duration_s:g} s run")
-        for w in self.loads:
-            if not (math.isfinite(w) and w > 0):
-                raise BadInput("--loads", f"load factors must be > 0 (got {w!r})")
         for k in self.kinds:
             mags = self.magnitudes.get(k, ())
             if not mags:
                 raise BadInput("--magnitudes", f"no magnitudes for kind {k}")
             if len(set(mags)) != len(mags):
                 raise BadInput("--magnitudes", f"{k} lists a magnitude twice")
-            for m in mags:
-                try:
-                    Fault("left", k, m, 0.0, 1.0).validate(1.0, key="fault")
-                except BadInput as e:
-                    raise BadInput("--magnitudes", f"{k} {m!r}: {e}") from None
+        n = sum(len(self.magnitudes[k]) for k in self.kinds) * len(self.controllers) * \
+            len(self.sides) * len(self.onsets_s) * len(self.loads)
+        if n > MAX_CASES:
+            raise BadInput("--onsets", f"the grid has {n} cases (at most {MAX_CASES}): fewer "
+                                       "controllers, kinds, sides, magnitudes, onsets or loads")
+        for w in self.loads:
+            if not (math.isfinite(w) and w > 0):
+                raise BadInput("--loads", f"load factors must be > 0 (got {w!r})")
+            try:
+                p = self.params(w)
+            except BadInput as e:
+                raise BadInput("--loads", f"load x{w:g}: {e}") from None
+            for k in self.kinds:
+                for m in self.magnitudes[k]:
+                    try:
+                        Fault("left", k, m, 0.0, self.window_s).validate(self.duration_s,
+                                                                         "fault", p)
+                    except BadInput as e:
+                        raise BadInput("--magnitudes", f"{k} {m!r}: {e}") from None
+            try:
+                check_run(p, None, [], self.duration_s, 0, "mujoco",
+                          fields=RunFields(duration="--duration"))
+            except BadInput as e:
+                if e.field == "--duration":
+                    raise
+                raise BadInput("--loads", f"load x{w:g}: {e}") from None
+
+    def params(self, load_factor: float) -> PlantParams:
+        """The preset with the skip mass scaled by ``load_factor``."""
+        base = PRESETS[self.preset]
+        return base.replace(skip_mass_kg=base.skip_mass_kg * load_factor) \
+            if load_factor != 1.0 else base
 
     def describe(self) -> dict[str, Any]:
         return {"preset": self.preset, "duration_s": self.duration_s,
@@ -206,9 +234,7 @@ Task = tuple[CampaignSpec, Case, Any]
 def run_case(task: Task) -> dict[str, Any]:
     """Run one case (in a worker) with the given gains and return its table row."""
     spec, case, gains = task
-    base = PRESETS[spec.preset]
-    p = base.replace(skip_mass_kg=base.skip_mass_kg * case.load_factor) \
-        if case.load_factor != 1.0 else base
+    p = spec.params(case.load_factor)
     seed = spec.seed_of(case)
     row = _row_head(spec, case, seed, p.skip_mass_kg, gains_id(gains))
     t0 = time.perf_counter()
@@ -217,7 +243,7 @@ def run_case(task: Task) -> dict[str, Any]:
             registry.build(case.controller, design_model(p), gains)
         r = run(p, controller, [spec.fault(case)], spec.duration_s, seed)
         row.update(r.metrics())
-    except (SimulationDiverged, ArithmeticError) as e:
+    except (SimulationFailed, ArithmeticError) as e:
         row.update({m: math.nan for m in METRICS}, within_regulation=False,
                    error=str(e) or type(e).__name__)
     row["wall_s"] = time.perf_counter() - t0
@@ -273,7 +299,13 @@ def _parse(raw: dict[str, str]) -> dict[str, Any]:
 
 def read_table(path: str | Path) -> list[dict[str, Any]]:
     """The complete rows of a campaign CSV; a row cut short by an interruption is dropped."""
-    text = Path(path).read_text()
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise BadInput("--csv", f"{path} is not a campaign table (not UTF-8 text); use "
+                                "another file or --no-resume") from None
+    except OSError as e:
+        raise BadInput("--csv", f"cannot read {str(path)!r}: {e.strerror or e}") from None
     if not text.strip():
         return []
     reader = csv.DictReader(io.StringIO(text))
@@ -297,13 +329,10 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
 
 def write_table(path: str | Path, rows: Iterable[dict[str, Any]]) -> None:
     """Replace the CSV at once (a temporary file renamed over it)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w") as f:
+    with atomic_path(path) as tmp, tmp.open("w", encoding="utf-8") as f:
         f.write(",".join(COLUMNS) + "\n")
         for row in rows:
             f.write(_csv_line(row))
-    os.replace(tmp, path)
 
 
 # --- the campaign ---------------------------------------------------------------------------
@@ -478,6 +507,7 @@ def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path)
                          f"x{load:g}, {spec.duration_s:g} s runs (10 % band at the colour "
                          "midpoint)", fontsize=10)
             paths.append(str(out / f"campaign_{side}_load{load:g}.png"))
-            fig.savefig(paths[-1], dpi=110)
+            with atomic_path(paths[-1]) as tmp:
+                fig.savefig(tmp, dpi=110)
             plt.close(fig)
     return paths

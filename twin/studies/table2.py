@@ -5,16 +5,17 @@ by side and figures in the spirit of its Figs 7-10."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from controllers import registry
+from twin.files import atomic_path
 from twin.gains.factory import make_controller
 from twin.plant.faults import PAPER_WINDOWS, condition_faults
 from twin.plant.params import PRESETS
+from twin.pool import process_pool
 from twin.sim.rollout import Rollout
 from twin.sim.runner import run
 
@@ -40,7 +41,7 @@ def run_table2(seed: int = 0, duration_s: float = 12.0, workers: int = 2,
                ) -> tuple[list[dict[str, Any]], dict[tuple[int, str], Rollout]]:
     jobs = [(c, k, seed, duration_s) for k in CONDITIONS for c in CONTROLLERS]
     runs: dict[tuple[int, str], Rollout] = {}
-    with ProcessPoolExecutor(max_workers=workers) as ex:
+    with process_pool(workers) as ex:
         for (name, k, _, _), r in zip(jobs, ex.map(_one, jobs), strict=True):
             runs[k, name] = r
             if progress:
@@ -112,7 +113,8 @@ def figures(runs: dict[tuple[int, str], Rollout], out_dir: str) -> list[str]:
     def save(fig, title: str, name: str) -> str:
         fig.suptitle(title)
         fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
+        with atomic_path(out / name) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
         return str(out / name)
 
