@@ -4,21 +4,26 @@ on stderr naming the field or flag), 1 anything else (a diverged simulation incl
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
+from concurrent.futures import CancelledError
+from concurrent.futures.process import BrokenProcessPool
 from importlib import metadata
 from pathlib import Path
 from typing import Any, NoReturn
 
 from controllers import registry
-from twin.errors import BadInput, SimulationDiverged
+from twin import files
+from twin.errors import BadInput, JobInterrupted, SimulationFailed
 from twin.gains import tuning
 from twin.gains.factory import make_controller
 from twin.io import outputs
 from twin.io.scenario import Scenario
 from twin.io.scenario import load as load_scenario
 from twin.plant.faults import ACTUATORS, KINDS
-from twin.plant.params import PRESETS, sources
+from twin.plant.params import PRESETS, range_text, sources
+from twin.sim.runner import RunFields, check_run
 from twin.studies import table2
 from twin.studies.campaign import (
     DEFAULT_CONTROLLERS,
@@ -141,10 +146,21 @@ def _params(args: argparse.Namespace):
     p = sc.params()
     segments = getattr(args, "segments", None)
     if segments is not None:
-        if not 1 <= segments <= 256:
-            raise BadInput("--segments", f"must be between 1 and 256 (got {segments})")
-        p = p.replace(rope_segments=segments)
+        try:
+            p = p.replace(rope_segments=segments)
+        except BadInput as e:
+            raise BadInput("--segments", str(e).split(": ", 1)[1]) from None
     return sc, p
+
+
+def _run_fields(args: argparse.Namespace) -> RunFields:
+    """The names of a run's inputs in messages: the flag when it was given, else the scenario
+    key."""
+    def name(flag: str, key: str) -> str:
+        return f"--{flag}" if getattr(args, flag, None) is not None else key
+    return RunFields(params="plant_overrides.", duration=name("duration", "duration"),
+                     seed=name("seed", "seed"), plant=name("plant", "plant"),
+                     controller=name("controller", "controller"), faults="faults")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -155,16 +171,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     field = "--controller" if args.controller else "controller"
     controller = make_controller(sc.controller, p, args.gains, field=field,
                                  gains_field="--gains")
+    faults = check_run(p, controller, sc.fault_list(), sc.duration, sc.seed, sc.plant,
+                       fields=_run_fields(args),
+                       fault_keys=sc.fault_keys("--condition" if args.condition else "condition"))
     condition = sc.condition if sc.condition is not None else (None if sc.faults else 1)
     meta = {"controller": sc.controller, "condition": condition}
     try:
-        r = simulate(p, controller, faults=sc.fault_list(), duration_s=sc.duration,
-                     seed=sc.seed, plant=sc.plant, meta=meta)
-    except SimulationDiverged as e:
-        if args.record and e.rollout is not None:
-            from twin.io.recording import write_recording
-            write_recording(e.rollout, args.record, p, error=str(e))
-        raise
+        r = simulate(p, controller, faults=faults, duration_s=sc.duration, seed=sc.seed,
+                     plant=sc.plant, meta=meta)
+    except SimulationFailed as e:
+        return _run_failed(args, p, e)
     if args.record:
         from twin.io.recording import write_recording
         write_recording(r, args.record, p)
@@ -188,6 +204,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_failed(args: argparse.Namespace, p: Any, e: SimulationFailed) -> int:
+    """A run that failed while running: every requested output is written with what ran
+    before the failure (``--json`` with the error and its time), then one line, exit 1."""
+    r = e.rollout
+    written = []
+    if r is not None:
+        if args.record:
+            from twin.io.recording import write_recording
+            write_recording(r, args.record, p, error=str(e))
+            written.append("--record")
+        if args.trace:
+            outputs.write_trace(r, args.trace)
+            written.append("--trace")
+        if args.json:
+            outputs.write_json(outputs.failed_summary(r, e), args.json)
+            written.append("--json")
+    kept = (f" ({', '.join(written)} hold the {r.samples_done} samples before it)"
+            if written else "")
+    print(f"hoist-twin {args.command}: {e}{kept}", file=sys.stderr)
+    return 1
+
+
 def _dt(dt: float | None) -> str:
     return "adaptive (ODE)" if dt is None else f"{dt:.3g} s"
 
@@ -200,8 +238,9 @@ def cmd_params(args: argparse.Namespace) -> int:
         return 0
     src = sources()
     width = max(map(len, values))
+    print(f"{'name':<{width}}  {'value':<22}  {'accepted range':<22}  source / reason")
     for name, value in values.items():
-        print(f"{name:<{width}}  {value!s:<22}  {src[name]}")
+        print(f"{name:<{width}}  {value!s:<22}  {range_text(name):<22}  {src[name]}")
     return 0
 
 
@@ -210,7 +249,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     _, p = _params(args)
     plant = MujocoPlant.from_params(p)
-    outputs._write_text(args.output, plant.standalone_xml(plant.solve_equilibrium()))
+    outputs.write_text(args.output, plant.standalone_xml(plant.solve_equilibrium()))
     return 0
 
 
@@ -248,17 +287,17 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_table2(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    check_run(PRESETS["lab"], None, [], args.duration, args.seed, "mujoco",
+              fields=RunFields(duration="--duration", seed="--seed"))
     with tqdm(total=len(table2.CONDITIONS) * len(table2.CONTROLLERS), desc="table2",
               file=sys.stderr) as bar:
-        if not args.duration > 0:
-            raise BadInput("--duration", f"must be positive (got {args.duration})")
         rows, runs = table2.run_table2(seed=args.seed, duration_s=args.duration,
                                        progress=lambda: bar.update(1))
     md = table2.markdown(rows)
     if args.json:
         outputs.write_json({"rows": rows, "shape": table2.shape_summary(rows)}, args.json)
     if args.markdown:
-        outputs._write_text(args.markdown, md)
+        outputs.write_text(args.markdown, md)
     if args.figures:
         for path in table2.figures(runs, args.figures):
             print(f"wrote {path}", file=sys.stderr)
@@ -294,17 +333,19 @@ def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenari
     return tuple(out)
 
 
+MAX_TUNING_BUDGET = 100_000     # rollouts per controller (the stored gains used 64)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     names = registry.tuned_names() if args.controller == "all" else (args.controller,)
     output = Path(args.output)
-    if not args.dry_run and (output.is_dir() or not output.parent.is_dir()):
-        raise BadInput("--output", f"{args.output!r} is a directory or in a missing one")
     default = tuning.DEFAULT_BUDGET if args.preset == "lab" else tuning.PRESET_BUDGET
     budget = default if args.budget is None else args.budget
-    if budget < 1:
-        raise BadInput("--budget", f"must be >= 1 (got {budget})")
+    if not 1 <= budget <= MAX_TUNING_BUDGET:
+        raise BadInput("--budget", f"must be in [1, {MAX_TUNING_BUDGET}] rollouts (got "
+                                   f"{budget})")
     if args.preset != "lab":
         for flag, given in (("--robust", args.robust), ("--scenarios", args.scenarios),
                             ("--objective", args.objective != "rms")):
@@ -462,13 +503,14 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     spec = spec_from_args(args)
-    if args.json and args.json != "-" and Path(args.json).resolve() == \
-            Path(args.csv).resolve():
-        raise BadInput("--json", "must not be the --csv file")
     n = len(spec.cases())
     t0 = time.perf_counter()
     gains = resolve_gains(spec, args.gains)
     ex = make_executor(args.scheduler, args.workers)
+    if args.scheduler is not None:
+        # distributed logs a lost scheduler or worker as tracebacks on stderr; the campaign
+        # says what happened in one line instead
+        _quiet("distributed")
     reused: list[int] = []
 
     def progress(k: int, total: int) -> None:
@@ -480,9 +522,13 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         with tqdm(total=n, desc="campaign", unit="case", file=sys.stderr) as bar:
             rows = run_campaign(spec, ex, args.csv, resume=args.resume, progress=progress,
                                 note=lambda s: tqdm.write(s, file=sys.stderr), gains=gains)
-    except BaseException:
+    except BaseException as e:
         ex.shutdown(wait=False, cancel_futures=True)     # finished rows are in the CSV
-        raise
+        lost = _lost(e, args)
+        if lost is None:
+            raise
+        raise JobInterrupted(f"{lost} after {bar.n} of {n} cases; the finished cases are in "
+                             f"{args.csv}: rerun the same command to run the rest") from None
     ex.shutdown()
     wall = time.perf_counter() - t0
     summary = summarize(rows)
@@ -499,6 +545,60 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     return 0
 
 
+def _quiet(package: str) -> None:
+    """Only critical log records of ``package`` (its loggers set their own levels)."""
+    for name in [package, *logging.root.manager.loggerDict]:
+        if name == package or name.startswith(package + "."):
+            logger = logging.getLogger(name)
+            logger.setLevel(logging.CRITICAL)
+            for handler in logger.handlers:
+                handler.setLevel(logging.CRITICAL)
+
+
+def _lost(e: BaseException, args: argparse.Namespace) -> str | None:
+    """What a campaign's failure says about its executor (a lost scheduler, a dead worker),
+    or None for a failure of its own."""
+    if isinstance(e, BrokenProcessPool):
+        return "a local worker process died (killed, or out of memory)"
+    if args.scheduler is None:
+        return None
+    if type(e).__name__ == "KilledWorker":
+        return f"a case killed its Dask workers repeatedly ({e})"
+    if isinstance(e, CancelledError | OSError | TimeoutError):
+        where = "the local Dask cluster" if args.scheduler == "local-cluster" else \
+            f"the Dask scheduler at {args.scheduler}"
+        return f"lost {where}"
+    return None
+
+
+# Every output flag of every command, checked before the command does anything (a missing
+# directory, a directory given for a file, a path that cannot be written, two flags on one
+# path: exit 2 naming the flag). A new output flag must be listed here.
+OUTPUT_FILES = {"run": ("--json", "--trace", "--record"), "table2": ("--json", "--markdown"),
+                "validate": ("--json",), "modes": ("--json",), "params": ("--json",),
+                "export-mjcf": ("--output",), "tune": ("--output",), "bench": ("--json",),
+                "campaign": ("--csv", "--json")}
+OUTPUT_DIRS = {"table2": ("--figures", "--record"), "campaign": ("--figures",)}
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse output paths that cannot be written (OUTPUT_FILES, OUTPUT_DIRS)."""
+    def value(flag: str) -> str | None:
+        return getattr(args, flag.lstrip("-").replace("-", "_"), None)
+    if args.command == "tune" and args.dry_run:
+        return
+    given = []
+    for flag in OUTPUT_FILES.get(args.command, ()):
+        if value(flag) is not None:
+            files.check_output_file(value(flag), flag)
+            given.append((flag, value(flag)))
+    for flag in OUTPUT_DIRS.get(args.command, ()):
+        if value(flag) is not None:
+            files.check_output_dir(value(flag), flag)
+            given.append((flag, value(flag)))
+    files.check_distinct(given)
+
+
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
             "modes": cmd_modes, "bench": cmd_bench, "validate": cmd_validate,
             "tune": cmd_tune, "table2": cmd_table2, "campaign": cmd_campaign}
@@ -507,11 +607,12 @@ COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        check_outputs(args)
         return COMMANDS[args.command](args)
     except BadInput as e:
         print(f"hoist-twin {args.command}: {e}", file=sys.stderr)
         return 2
-    except SimulationDiverged as e:
+    except (SimulationFailed, JobInterrupted) as e:
         print(f"hoist-twin {args.command}: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

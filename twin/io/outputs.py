@@ -44,11 +44,13 @@ def run_summary(r: Rollout) -> dict[str, Any]:
 
 def failed_summary(r: Rollout, error: SimulationFailed) -> dict[str, Any]:
     """:func:`run_summary` of the samples done before ``error``, with the error, its kind
-    (``diverged`` or ``controller``) and the simulated time it happened at. The metrics are
-    over the samples done (none: null)."""
+    (``SimulationDiverged`` or ``ControllerFailed``) and the simulated time it happened at.
+    The metrics are over the samples done (none: null), except ``within_regulation``, which
+    is false for a run that failed (as in a campaign's rows)."""
     out = run_summary(r)
     if out["metrics"] is not None:
         out["metrics"] = {k: json_value(v) for k, v in out["metrics"].items()}
+        out["metrics"]["within_regulation"] = False
     out.update(error=str(error), error_kind=type(error).__name__, failed_at_s=error.time_s,
                planned_samples=r.samples)
     return out

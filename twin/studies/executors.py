@@ -8,17 +8,31 @@ between cases: each case's seed comes from :func:`case_seed`.
 Rollouts may run in threads of one process (MuJoCo's control callback is routed by ``MjData``,
 ``twin.plant.dispatch``), but each holds the GIL for its Python controller, so a Dask worker is
 best started with one thread per process (``dask worker ADDRESS --nthreads 1 --nworkers N``).
+
+Local workers die with their parent (``twin.pool``): a campaign killed with SIGKILL leaves no
+process behind. A Dask ``LocalCluster``'s workers already exit with their parent
+(``distributed.process``). The local cluster and its workers listen on 127.0.0.1 only, with no
+dashboard (the scheduler's HTTP endpoint for health and metrics binds 127.0.0.1 too).
+
+A ``--scheduler`` address is probed before a client is made: a Dask scheduler must answer
+distributed's handshake and an ``identity`` request within ``SCHEDULER_TIMEOUT_S`` (anything
+else listening there, or nothing, is refused as bad input); ``tls://`` addresses use Dask's own
+security configuration (``distributed.comm.tls.*``, e.g. ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``).
 """
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+import socket
+import threading
+from concurrent.futures import Executor, Future
 from typing import Any
 
 import numpy as np
 
 from twin.errors import BadInput
+from twin.pool import process_pool
 
 LOCAL_CLUSTER = "local-cluster"     # start a dask LocalCluster in-process (tests, one machine)
 
@@ -57,26 +71,117 @@ class DaskExecutor(Executor):
         return len(self.client.scheduler_info().get("workers", {}))
 
 
+SCHEDULER_TIMEOUT_S = 8.0           # the probe of a --scheduler address, in total
+MAX_WORKERS = 256                   # local worker processes (a typo such as 20000 forks a lot)
+
+__all__ = ["LOCAL_CLUSTER", "DaskExecutor", "case_seed", "make_executor", "process_pool"]
+
+
 def _scheduler_address(scheduler: str) -> str:
     if scheduler == LOCAL_CLUSTER:
         return scheduler
-    rest = scheduler.removeprefix("tcp://")
-    host, sep, port = rest.rpartition(":")
-    if not scheduler.startswith("tcp://") or not sep or not host or not port.isdigit():
-        raise BadInput("--scheduler", f"must be tcp://HOST:PORT or {LOCAL_CLUSTER} "
-                                      f"(got {scheduler!r})")
+    scheme, sep, rest = scheduler.partition("://")
+    host, colon, port = rest.rpartition(":")
+    if not sep or scheme not in ("tcp", "tls") or not colon or not host or \
+            not port.isdigit() or not 0 < int(port) < 65536:
+        raise BadInput("--scheduler", f"must be tcp://HOST:PORT, tls://HOST:PORT or "
+                                      f"{LOCAL_CLUSTER} (got {scheduler!r})")
     return scheduler
 
 
+def _probe(address: str, connection_args: dict[str, Any], timeout: float,
+           hint: str = "") -> Any:
+    """The reply of the server at ``address`` to distributed's handshake and ``identity``
+    request, within ``timeout`` s in total; BadInput naming ``--scheduler`` if there is none."""
+    from distributed.comm import connect
+    from distributed.comm.addressing import get_address_host_port
+
+    # a plain TCP connection first: nothing listening, or no such host, is said at once
+    # (distributed's connect retries those until its timeout)
+    host, port = get_address_host_port(address)
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as e:
+        raise BadInput("--scheduler", f"nothing reachable at {address}: "
+                                      f"{e.strerror or e}") from None
+
+    async def ask() -> Any:
+        comm = await connect(address, timeout=timeout, **connection_args)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    async def bounded() -> Any:
+        return await asyncio.wait_for(ask(), timeout)
+
+    out: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            out["reply"] = asyncio.run(bounded())
+        except BaseException as e:       # noqa: BLE001  (reported below)
+            out["error"] = e
+    # in a thread of its own: the caller may already run an event loop (a notebook)
+    t = threading.Thread(target=target, name="hoist-twin scheduler probe", daemon=True)
+    t.start()
+    t.join(timeout + 2.0)
+    error = out.get("error")
+    if t.is_alive() or isinstance(error, asyncio.TimeoutError | TimeoutError):
+        raise BadInput("--scheduler", f"{address} did not answer as a Dask scheduler within "
+                                      f"{timeout:g} s{hint}")
+    if error is not None:
+        # e.g. an HTTP server's reply read as frame lengths (MemoryError), a closed stream
+        why = str(error).splitlines()[0][:120] if str(error) else ""
+        raise BadInput("--scheduler", f"{address} does not speak Dask's protocol "
+                                      f"({type(error).__name__}{': ' + why if why else ''})"
+                                      f"{hint}")
+    reply = out["reply"]
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise BadInput("--scheduler", f"{address} is not a Dask scheduler (it answered as "
+                                      f"{kind!r})")
+    return reply
+
+
+def _dask_client(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address``, after :func:`_probe` found a
+    Dask scheduler there; BadInput naming ``--scheduler`` otherwise."""
+    from distributed import Client
+    from distributed.security import Security
+
+    security = Security()           # Dask's configuration: distributed.comm.tls.*
+    hint = (" (tls:// uses Dask's TLS configuration: distributed.comm.tls.ca-file, "
+            "client.cert, client.key)" if address.startswith("tls://") else "")
+    try:
+        args = security.get_connection_args("client")
+    except Exception as e:      # noqa: BLE001  (a bad certificate path or file)
+        raise BadInput("--scheduler", f"Dask's TLS configuration does not load: {e}") from None
+    if address.startswith("tls://") and args.get("ssl_context") is None:
+        raise BadInput("--scheduler", "tls:// needs Dask's TLS configuration, and none is set "
+                                      "(distributed.comm.tls.ca-file, client.cert, client.key; "
+                                      "e.g. DASK_DISTRIBUTED__COMM__TLS__CA_FILE)")
+    _probe(address, args, timeout, hint)
+    try:
+        return Client(address, timeout=f"{timeout}s", security=security)
+    except (OSError, TimeoutError) as e:
+        raise BadInput("--scheduler", f"cannot reach {address}: {e}{hint}") from None
+
+
 def make_executor(scheduler: str | None = None, workers: int = 2) -> Executor:
-    """A process pool of ``workers`` processes, or with ``scheduler`` an executor on the Dask
-    cluster at ``tcp://HOST:PORT`` (whose own workers count; ``workers`` is ignored) or on a
-    new in-process ``LocalCluster`` of ``workers`` single-threaded worker processes
+    """A process pool of ``workers`` processes (:func:`process_pool`), or with ``scheduler``
+    an executor on the Dask cluster at ``tcp://HOST:PORT`` or ``tls://HOST:PORT`` (whose own
+    workers count; ``workers`` is ignored) or on a new in-process ``LocalCluster`` of
+    ``workers`` single-threaded worker processes on 127.0.0.1 without dashboards
     (``scheduler="local-cluster"``). Use it as a context manager."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise BadInput("--workers", f"must be an integer >= 1 (got {workers!r})")
+    if isinstance(workers, bool) or not isinstance(workers, int) or \
+            not 1 <= workers <= MAX_WORKERS:
+        raise BadInput("--workers", f"must be an integer in [1, {MAX_WORKERS}] (got "
+                                    f"{workers!r})")
     if scheduler is None:
-        return ProcessPoolExecutor(max_workers=workers)
+        return process_pool(workers)
     address = _scheduler_address(scheduler)
     try:
         from distributed import Client, LocalCluster
@@ -85,10 +190,7 @@ def make_executor(scheduler: str | None = None, workers: int = 2) -> Executor:
                                       "'hoist-twin[dask]'") from None
     if address == LOCAL_CLUSTER:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               host="127.0.0.1", dashboard_address=None,
+                               worker_dashboard_address=None)
         return DaskExecutor(Client(cluster), cluster)
-    try:
-        client = Client(address, timeout="10s")
-    except (OSError, TimeoutError) as e:
-        raise BadInput("--scheduler", f"cannot reach {address}: {e}") from None
-    return DaskExecutor(client)
+    return DaskExecutor(_dask_client(address))
