@@ -19,6 +19,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from controllers.afodst import AfodstControl, AfodstGains
 from controllers.afsmc import AfsmcControl, AfsmcGains
 from controllers.base import DesignModel, check_controller
@@ -208,7 +210,16 @@ def build(name_or_path: str, model: DesignModel, gains: Any = None) -> Any:
             raise ControllerError(f"{name_or_path} could not be constructed with the design "
                                   f"model: {type(e).__name__}: {e}") from None
     else:
-        obj = get(name_or_path).build(model, gains)
+        spec = get(name_or_path)
+        try:
+            obj = spec.build(model, gains)
+        except ControllerError:
+            raise
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
+            # a design that does not exist for this model (e.g. an observer gain too fast
+            # for the sample period)
+            raise ControllerError(f"{name_or_path} cannot be designed for these parameters: "
+                                  f"{e}") from None
     try:
         check_controller(obj)
     except TypeError as e:

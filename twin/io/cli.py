@@ -558,6 +558,8 @@ def _quiet(package: str) -> None:
 def _lost(e: BaseException, args: argparse.Namespace) -> str | None:
     """What a campaign's failure says about its executor (a lost scheduler, a dead worker),
     or None for a failure of its own."""
+    if isinstance(e, JobInterrupted):
+        return str(e)
     if isinstance(e, BrokenProcessPool):
         return "a local worker process died (killed, or out of memory)"
     if args.scheduler is None:

@@ -152,11 +152,16 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {v!r} to TOML")
 
 
+_TYPE_NAMES = {str: "a string", int: "an integer", float: "a number", bool: "true or false",
+               dict: "a table", list: "an array"}
+
+
 def _typed(table: dict, key: str, kind: type | tuple, where: str) -> Any:
     value = table[key]
     kinds = kind if isinstance(kind, tuple) else (kind,)
     if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
-        names = " or ".join(k.__name__ for k in kinds)
+        names = " or ".join(_TYPE_NAMES.get(k, k.__name__) for k in kinds if
+                            not (k is int and float in kinds))
         raise BadInput(f"{where}{key}", f"must be {names} (got {value!r})")
     return value
 

@@ -99,11 +99,13 @@ class Fault:
                                                    "a jammed rotor is kind = \"stuck\")")
 
 
-def condition_faults(condition: int, duration: float | None = None) -> list[Fault]:
+def condition_faults(condition: int, duration: float | None = None,
+                     field: str = "condition") -> list[Fault]:
     """The paper's condition k (1 = no faults) on the right EMA, in both fault windows; with
-    ``duration``, windows are cut to the run (a shorter run sees the faults that fit)."""
-    if condition not in CONDITIONS:
-        raise BadInput("--condition", f"must be 1, 2, 3 or 4 (got {condition!r})")
+    ``duration``, windows are cut to the run (a shorter run sees the faults that fit).
+    BadInput naming ``field`` for another k."""
+    if isinstance(condition, bool) or condition not in CONDITIONS:
+        raise BadInput(field, f"must be 1, 2, 3 or 4 (got {condition!r})")
     spec = CONDITIONS[condition]
     if spec is None:
         return []

@@ -24,7 +24,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +56,7 @@ DEFAULT_LOADS = (1.0,)
 DEFAULT_WINDOW_S = 1.5
 DEFAULT_DURATION_S = 12.0
 DEFAULT_CSV = "campaign.csv"
+HEALTH_CHECK_S = 5.0         # while no case finishes, ask the executor whether it can go on
 MAX_CASES = 100_000          # a grid beyond this is a typo (100 000 12 s cases: ~2 core-weeks)
 
 COLUMNS = ("preset", "duration_s", "window_s", "controller", "kind", "side", "magnitude",
@@ -389,9 +390,16 @@ def run_campaign(spec: CampaignSpec, executor: Executor, csv_path: str | Path | 
             progress(1, len(cases))
 
     futures = {executor.submit(runner, (spec, c, gains[c.controller])): k for c, k in todo}
+    health = getattr(executor, "health", None)     # a Dask cluster that lost its workers
     try:
-        for fut in as_completed(futures):
-            keep(fut)
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=HEALTH_CHECK_S,
+                                     return_when=FIRST_COMPLETED)
+            for fut in finished:
+                keep(fut)
+            if not finished and health is not None:
+                health()
     finally:
         # interrupted (or a case failed): start nothing new, keep every case that finished
         for fut in futures:

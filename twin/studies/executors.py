@@ -26,12 +26,13 @@ import asyncio
 import hashlib
 import socket
 import threading
+import time
 from concurrent.futures import Executor, Future
 from typing import Any
 
 import numpy as np
 
-from twin.errors import BadInput
+from twin.errors import BadInput, JobInterrupted
 from twin.pool import process_pool
 
 LOCAL_CLUSTER = "local-cluster"     # start a dask LocalCluster in-process (tests, one machine)
@@ -53,6 +54,7 @@ class DaskExecutor(Executor):
     def __init__(self, client: Any, cluster: Any = None):
         self.client, self.cluster = client, cluster
         self._inner = client.get_executor(pure=False)
+        self._idle_since: float | None = None
 
     def submit(self, fn, /, *args, **kwargs) -> Future:
         return self._inner.submit(fn, *args, **kwargs)
@@ -68,10 +70,24 @@ class DaskExecutor(Executor):
 
     @property
     def workers(self) -> int:
-        return len(self.client.scheduler_info().get("workers", {}))
+        info = self.client.scheduler_info(n_workers=0)
+        return int(info.get("n_workers", len(info.get("workers", {}))))
+
+    def health(self) -> None:
+        """JobInterrupted if the cluster has had no workers for ``NO_WORKERS_S`` (the tasks
+        would wait for one forever); called by a sweep while nothing finishes."""
+        if self.workers > 0:
+            self._idle_since = None
+            return
+        now = time.monotonic()
+        if self._idle_since is None:
+            self._idle_since = now
+        elif now - self._idle_since > NO_WORKERS_S:
+            raise JobInterrupted(f"the Dask cluster has had no workers for {NO_WORKERS_S:g} s")
 
 
 SCHEDULER_TIMEOUT_S = 8.0           # the probe of a --scheduler address, in total
+NO_WORKERS_S = 60.0                 # a cluster without workers this long ends the sweep
 MAX_WORKERS = 256                   # local worker processes (a typo such as 20000 forks a lot)
 
 __all__ = ["LOCAL_CLUSTER", "DaskExecutor", "case_seed", "make_executor", "process_pool"]
@@ -129,7 +145,7 @@ def _probe(address: str, connection_args: dict[str, Any], timeout: float,
     t.start()
     t.join(timeout + 2.0)
     error = out.get("error")
-    if t.is_alive() or isinstance(error, asyncio.TimeoutError | TimeoutError):
+    if t.is_alive() or isinstance(error, TimeoutError):
         raise BadInput("--scheduler", f"{address} did not answer as a Dask scheduler within "
                                       f"{timeout:g} s{hint}")
     if error is not None:
@@ -165,9 +181,17 @@ def _dask_client(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Any:
                                       "e.g. DASK_DISTRIBUTED__COMM__TLS__CA_FILE)")
     _probe(address, args, timeout, hint)
     try:
-        return Client(address, timeout=f"{timeout}s", security=security)
+        client = Client(address, timeout=f"{timeout}s", security=security)
     except (OSError, TimeoutError) as e:
         raise BadInput("--scheduler", f"cannot reach {address}: {e}{hint}") from None
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except TimeoutError:
+        client.close()
+        raise BadInput("--scheduler", f"the Dask scheduler at {address} has no workers (none "
+                                      f"came within {timeout:g} s): start some with `dask "
+                                      f"worker {address} --nthreads 1`") from None
+    return client
 
 
 def make_executor(scheduler: str | None = None, workers: int = 2) -> Executor:
