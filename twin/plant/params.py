@@ -367,6 +367,18 @@ def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
     if p.hoist_distance_m >= p.vertical_rope_length_m:
         raise BadInput(f"{prefix}hoist_distance_m", "must be shorter than "
                                                     "vertical_rope_length_m")
+    if p.guide_friction_n > p.conveyance_weight_n:
+        # the skip's own weight could not move it in its guides (rollers: ~1-3 % of it)
+        raise BadInput(f"{prefix}guide_friction_n", f"{p.guide_friction_n:g} N exceeds the "
+                                                    f"conveyance weight skip_mass_kg * "
+                                                    f"gravity_m_s2 = "
+                                                    f"{p.conveyance_weight_n:.4g} N")
+    peak = p.torque_constant_n_m_a * p.current_limit_a
+    if p.drivetrain_friction_n_m > peak:
+        raise BadInput(f"{prefix}drivetrain_friction_n_m", f"{p.drivetrain_friction_n_m:g} N m "
+                                                           f"exceeds the drive's peak torque "
+                                                           f"K_t i_max = {peak:.4g} N m: the "
+                                                           "motor could never turn")
     if not abs(p.load_offset_m) < 0.5 * p.rope_spacing_m:
         # beyond half the spacing one rope would carry more than the whole skip and the
         # other push: a rope cannot push

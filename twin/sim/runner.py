@@ -6,7 +6,8 @@ before anything is built. Resource bounds (refused as bad input naming the field
 
 * the physics step: at most ``MAX_STEPS_PER_SAMPLE`` MuJoCo steps per control period (the
   step follows the stiffest rope segment, so absurd stiffness or mass, or too many segments,
-  would otherwise need millions of steps per sample);
+  would otherwise need millions of steps per sample); the same bound for the ODE plant when
+  Coulomb friction makes it integrate adaptively;
 * at most ``MAX_PHYSICS_STEPS`` MuJoCo steps per run (~1.5 h of compute for the lab model);
 * the run's records must fit in half of this machine's physical memory (``memory_budget``),
   estimated per sample by :func:`run_bytes`.
@@ -131,12 +132,18 @@ def check_model(p: PlantParams, plant: str, prefix: str = "params.") -> int:
         raise BadInput(field, "the model's stiffest mode is not finite: check the stiffness "
                               "and mass values")
     steps = int(round(p.control_period_s / dt))
-    if plant == "mujoco" and steps > MAX_STEPS_PER_SAMPLE:
-        raise BadInput(field, f"the stiffest mode ({w / (2 * math.pi):.3g} Hz) needs a "
-                              f"physics step of {dt:.3g} s, {steps} steps per "
+    # The ODE integrates exactly (expm) while no Coulomb friction acts, whatever the stiffness;
+    # with friction its adaptive solver must resolve the stiffest mode much like MuJoCo's step
+    # (a deep-shaft set at 6000 MuJoCo steps per period ran ~1 s of wall time per sample).
+    adaptive = p.guide_friction_n > 0 or p.drivetrain_friction_n_m > 0
+    if steps > MAX_STEPS_PER_SAMPLE and (plant == "mujoco" or adaptive):
+        what = (f"needs a physics step of {dt:.3g} s, {steps} steps per" if plant == "mujoco"
+                else f"would need ~{steps} steps of the ODE's adaptive solver (Coulomb "
+                     f"friction) per")
+        raise BadInput(field, f"the stiffest mode ({w / (2 * math.pi):.3g} Hz) {what} "
                               f"{p.control_period_s:g} s control period (at most "
                               f"{MAX_STEPS_PER_SAMPLE}); fewer rope_segments, a longer "
-                              "shortest rope, or softer/heavier segments lower it")
+                              "shortest rope, or softer/heavier elements lower it")
     return steps if plant == "mujoco" else 1
 
 

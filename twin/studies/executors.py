@@ -194,12 +194,14 @@ def _dask_client(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Any:
     return client
 
 
-def make_executor(scheduler: str | None = None, workers: int = 2) -> Executor:
+def make_executor(scheduler: str | None = None, workers: int = 2,
+                  timeout: float = SCHEDULER_TIMEOUT_S) -> Executor:
     """A process pool of ``workers`` processes (:func:`process_pool`), or with ``scheduler``
     an executor on the Dask cluster at ``tcp://HOST:PORT`` or ``tls://HOST:PORT`` (whose own
     workers count; ``workers`` is ignored) or on a new in-process ``LocalCluster`` of
     ``workers`` single-threaded worker processes on 127.0.0.1 without dashboards
-    (``scheduler="local-cluster"``). Use it as a context manager."""
+    (``scheduler="local-cluster"``). ``timeout``: how long a scheduler may take to answer the
+    probe, and to have a worker. Use it as a context manager."""
     if isinstance(workers, bool) or not isinstance(workers, int) or \
             not 1 <= workers <= MAX_WORKERS:
         raise BadInput("--workers", f"must be an integer in [1, {MAX_WORKERS}] (got "
@@ -217,4 +219,4 @@ def make_executor(scheduler: str | None = None, workers: int = 2) -> Executor:
                                host="127.0.0.1", dashboard_address=None,
                                worker_dashboard_address=None)
         return DaskExecutor(Client(cluster), cluster)
-    return DaskExecutor(_dask_client(address))
+    return DaskExecutor(_dask_client(address, timeout))
