@@ -232,6 +232,7 @@ def test_every_parameter_has_a_documented_range_that_holds_both_presets():
      "faults[0].magnitude"),                                                    # the drive
     (lambda: twin.preset("lab", guide_friction_n=100.0), "guide_friction_n"),   # > m g
     (lambda: twin.preset("lab", load_offset_m=0.1), "load_offset_m"),           # > b / 2
+    (lambda: twin.preset("deep-shaft", rope_ea_n=1e6), "rope_ea_n"),            # 24 % strain
     (lambda: twin.make_controller("afodst", twin.preset("lab", control_period_s=0.02)),
      "controller"),                                                             # no design
 ])
@@ -301,6 +302,17 @@ def test_a_huge_command_is_clipped_by_the_drive_and_never_reaches_mujoco(plant, 
                              plant=plant)
     np.testing.assert_array_equal(huge.tension_n, at_limit.tension_n)
     assert "Nan, Inf or huge value" not in "".join(capfd.readouterr())
+
+
+def test_an_ode_run_that_would_crawl_is_stopped(monkeypatch):
+    """The adaptive solver's work per control period is bounded (a parameter set found by
+    random search took > 20 s per period): past the bound the run fails with its record."""
+    from twin.plant import ode_plant
+    monkeypatch.setattr(ode_plant, "MAX_EVALUATIONS_PER_PERIOD", 10)
+    with pytest.raises(twin.SimulationDiverged, match="work in one control period") as e:
+        twin.simulate(LAB, "pid", duration_s=0.05, plant="ode")
+    assert e.value.time_s < 0.05
+    assert e.value.rollout.samples_done == round(e.value.time_s / LAB.control_period_s) + 1
 
 
 def test_gains_of_the_wrong_types_are_refused(tmp_path):

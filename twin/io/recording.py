@@ -42,6 +42,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.error_utils import catch_and_log_exceptions
 
+from twin import files
 from twin.errors import BadInput
 from twin.plant.mjcf import SIDES, catenary_segments
 from twin.plant.mujoco_plant import MujocoPlant, choose_timestep
@@ -454,6 +455,7 @@ def record(rollout: Rollout, path: str | os.PathLike, *, error: str | None = Non
     if rollout.params is None:
         raise BadInput("rollout", "has no parameter set (made outside twin.simulate?); use "
                                   "write_recording(rollout, path, params)")
+    files.check_output_file(path, "path")
     write_recording(rollout, path, rollout.params, error, exaggeration=exaggeration)
 
 

@@ -118,6 +118,16 @@ ATOL_FRACTION = 1e-6          # of the static tension-link stretch, per coordina
 FRICTION_SMOOTHING = 1e-6     # v_eps / (cruise speed) for the guides' tanh Coulomb law
 ROTOR_FRICTION_RATE = 2e6     # 1/s: F / (v_eps J_hs) of the rotors' tanh law (see above)
 FRICTION_ATOL_DIVISOR = 10.0  # rotor-speed atol <= v_eps / this
+# Work bound of the adaptive solver in one control period: the presets' closed loops take
+# 34-72 right-hand-side and 1.5-3.7 Jacobian evaluations per period on average, at most 3416
+# and 17 (3 s, condition 4, PID/AFSMC/AFODST); a parameter set that needs far more is a run
+# that would crawl for hours (one found by random parameter sets took > 20 s per period).
+MAX_EVALUATIONS_PER_PERIOD = 20_000
+MAX_JACOBIANS_PER_PERIOD = 1_000
+
+
+class _TooMuchWork(Exception):
+    pass
 
 _BLAS_THREADS = (("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
                  ("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
@@ -536,7 +546,12 @@ class OdePlant:
         with single_threaded_blas():
             for k in range(k0, k1):
                 on_sample(k)
-                self.advance()
+                try:
+                    self.advance()
+                except SimulationDiverged as e:
+                    if not math.isnan(e.time_s):
+                        raise
+                    raise SimulationDiverged(k * self.period, e.quantity, e.value) from None
                 if not np.all(np.isfinite(self.x)):
                     bad = int(np.argmax(~np.isfinite(self.x)))
                     name = self.model.names[bad % self.n] if bad < 2 * self.n else "i_q"
@@ -719,8 +734,27 @@ class OdePlant:
         if method == "LSODA" and not callable(jac):
             const = jac
             jac = lambda t, x: const  # noqa: E731  (scipy's LSODA rejects an array jac)
-        sol = scipy.integrate.solve_ivp(fun, (0.0, self.period), self.x, method=method,
-                                        rtol=RTOL, atol=self.atol, jac=jac)
+        calls = [0, 0]
+
+        def bounded(t: float, x: np.ndarray) -> np.ndarray:
+            calls[0] += 1
+            if calls[0] > MAX_EVALUATIONS_PER_PERIOD:
+                raise _TooMuchWork
+            return fun(t, x)
+
+        def bounded_jac(t: float, x: np.ndarray) -> np.ndarray:
+            calls[1] += 1
+            if calls[1] > MAX_JACOBIANS_PER_PERIOD:
+                raise _TooMuchWork
+            return jac(t, x)
+        try:
+            sol = scipy.integrate.solve_ivp(bounded, (0.0, self.period), self.x, method=method,
+                                            rtol=RTOL, atol=self.atol,
+                                            jac=bounded_jac if callable(jac) else jac)
+        except _TooMuchWork:
+            raise SimulationDiverged(math.nan, f"solve_ivp ({method}) work in one control "
+                                               "period (evaluations, Jacobians)",
+                                     calls) from None
         if not sol.success:
             raise SimulationDiverged(math.nan, f"solve_ivp ({method})", sol.message)
         self.steps_taken += sol.t.size - 1

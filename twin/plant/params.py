@@ -339,6 +339,7 @@ def resolve_overrides(base: PlantParams, overrides: dict[str, Any],
 
 
 MAX_STEPS_PER_SAMPLE = 1000   # physics steps per control period: dt >= 1 us at 1 kHz
+MAX_STATIC_STRAIN = 0.02      # rope strain at rest under its top tension (presets: 9e-6, 0.27 %)
 
 
 def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
@@ -367,6 +368,15 @@ def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
     if p.hoist_distance_m >= p.vertical_rope_length_m:
         raise BadInput(f"{prefix}hoist_distance_m", "must be shorter than "
                                                     "vertical_rope_length_m")
+    share = 0.5 + abs(p.load_offset_m) / p.rope_spacing_m
+    top = p.gravity_m_s2 * (share * p.skip_mass_kg + p.attachment_mass_kg +
+                            p.rope_linear_density_kg_m * p.vertical_rope_length_m)
+    if top / p.rope_ea_n > MAX_STATIC_STRAIN:
+        raise BadInput(f"{prefix}rope_ea_n", f"{p.rope_ea_n:g} N stretches the rope "
+                                             f"{100 * top / p.rope_ea_n:.3g} % at rest under "
+                                             f"its {top:.4g} N top tension (at most "
+                                             f"{100 * MAX_STATIC_STRAIN:g} %: steel wire "
+                                             "ropes break at ~1.5-2.5 %)")
     if p.guide_friction_n > p.conveyance_weight_n:
         # the skip's own weight could not move it in its guides (rollers: ~1-3 % of it)
         raise BadInput(f"{prefix}guide_friction_n", f"{p.guide_friction_n:g} N exceeds the "
