@@ -547,6 +547,34 @@ def test_a_lost_scheduler_ends_the_campaign_in_one_line_and_it_resumes(tmp_path,
     assert _table(path) == reference_rows
 
 
+def test_a_cluster_left_without_workers_ends_the_campaign(monkeypatch):
+    from twin.studies import campaign, executors
+    monkeypatch.setattr(executors, "NO_WORKERS_S", 1.0)
+    monkeypatch.setattr(campaign, "HEALTH_CHECK_S", 0.5)
+    tag = uuid.uuid4().hex
+    with dask_cluster(tag, workers=1) as (address, procs):
+        with make_executor(address, timeout=30) as ex:
+            done = [0]
+
+            def progress(k, total):
+                done[0] += k
+                if done[0] == 2:                  # every worker goes, none comes back
+                    procs[1].kill()
+                    _kill_tagged_children(tag, procs[0].pid)
+            t0 = time.monotonic()
+            with pytest.raises(twin.errors.JobInterrupted, match="no workers for 1 s"):
+                run_campaign(KILL_SPEC, ex, progress=progress)
+    assert time.monotonic() - t0 < 60
+
+
+def _kill_tagged_children(tag: str, keep: int) -> None:
+    """Every tagged process but ``keep`` (the scheduler) and this test's own."""
+    for pid in _tagged(tag):
+        if pid not in (keep, os.getpid()):
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+
+
 class _Server:
     """A TCP server on 127.0.0.1 that is not a Dask scheduler: it never answers
     (``silent``), or answers as an HTTP server would and hangs up (``http``)."""

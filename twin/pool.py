@@ -20,6 +20,7 @@ import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 WATCHDOG_PERIOD_S = 0.5
 PR_SET_PDEATHSIG = 1                 # linux/prctl.h
@@ -46,10 +47,11 @@ def _pid() -> int:
     return os.getpid()
 
 
-def process_pool(workers: int) -> ProcessPoolExecutor:
-    """A ``ProcessPoolExecutor`` of ``workers`` processes that die with this process (module
-    docstring), all started now by the calling thread."""
-    ctx = multiprocessing.get_context()
+def process_pool(workers: int, mp_context: Any = None) -> ProcessPoolExecutor:
+    """A ``ProcessPoolExecutor`` of ``workers`` processes (``mp_context``: a multiprocessing
+    context, default the platform's) that die with this process (module docstring), all
+    started now by the calling thread."""
+    ctx = mp_context or multiprocessing.get_context()
     forked = ctx.get_start_method() in ("fork", "spawn")       # parent: this process
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                initializer=_die_with_parent,

@@ -530,6 +530,8 @@ def cases() -> list[Case]:
              "exit 0", None, custom=dask_kill("worker"), timeout=300))
     add(Case(g, "SIGKILL of the Dask scheduler mid-campaign, then resume", "exit 1", None,
              custom=dask_kill("scheduler"), timeout=300))
+    add(Case(g, "SIGKILL of every Dask worker mid-campaign (none comes back), then resume",
+             "exit 1", None, custom=dask_kill("all-workers"), timeout=400))
     add(Case(g, "SIGKILL of a run writing --json/--trace/--record", "exit 1", None,
              custom=kill_run, timeout=120))
     return out
@@ -1053,6 +1055,13 @@ def dask_kill(what: str) -> Callable[[Case, Path], Result]:
             if what == "scheduler":
                 procs[0].kill()
                 killed = time.perf_counter()
+            elif what == "all-workers":
+                # the worker command and its worker processes: the cluster has none left
+                victims = [procs[1].pid, *workers_of(tag, {procs[1].pid})]
+                for pid in victims:
+                    with contextlib.suppress(OSError):
+                        os.kill(pid, signal.SIGKILL)
+                killed = time.perf_counter()
             else:
                 # a worker process (a child of the worker's nanny process)
                 children = workers_of(tag, {procs[1].pid})
@@ -1074,10 +1083,10 @@ def dask_kill(what: str) -> Callable[[Case, Path], Result]:
         problems = []
         if "Traceback" in err.decode(errors="replace"):
             problems.append("traceback on stderr")
-        want = 1 if what == "scheduler" else 0
+        want = 0 if what == "worker" else 1
         if p.returncode != want:
             problems.append(f"exit {p.returncode}")
-        if what == "scheduler":
+        if what != "worker":
             if len(lines) != 1 or "rerun" not in lines[-1]:
                 problems.append(f"{len(lines)} lines on stderr, last {lines[-1:]}")
             problems += resumed_equal(cwd, "c.csv")
@@ -1091,9 +1100,9 @@ def dask_kill(what: str) -> Callable[[Case, Path], Result]:
         if problems:
             return Result("unclean", "; ".join(problems), s)
         detail = (f"exit 1 {after:.1f} s after the kill: {lines[-1]}; resume equals an "
-                  "uninterrupted run" if what == "scheduler" else
+                  "uninterrupted run" if what != "worker" else
                   f"completed {after:.1f} s after the kill, rows equal a process-pool campaign")
-        return Result("exit 1" if what == "scheduler" else "exit 0", detail, s)
+        return Result("exit 0" if what == "worker" else "exit 1", detail, s)
     return probe
 
 

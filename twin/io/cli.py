@@ -576,9 +576,10 @@ def _lost(e: BaseException, args: argparse.Namespace) -> str | None:
 # Every output flag of every command, checked before the command does anything (a missing
 # directory, a directory given for a file, a path that cannot be written, two flags on one
 # path: exit 2 naming the flag). A new output flag must be listed here.
-OUTPUT_FILES = {"run": ("--json", "--trace", "--record"), "table2": ("--json", "--markdown"),
-                "validate": ("--json",), "modes": ("--json",), "params": ("--json",),
-                "export-mjcf": ("--output",), "tune": ("--output",), "bench": ("--json",),
+OUTPUT_FILES = {"run": ("--json", "--trace", "--record", "--plot"),
+                "table2": ("--json", "--markdown"), "validate": ("--json",),
+                "modes": ("--json",), "params": ("--json",), "export-mjcf": ("--output",),
+                "tune": ("--output", "--json"), "bench": ("--json",),
                 "campaign": ("--csv", "--json")}
 OUTPUT_DIRS = {"table2": ("--figures", "--record"), "campaign": ("--figures",)}
 
@@ -587,10 +588,10 @@ def check_outputs(args: argparse.Namespace) -> None:
     """Refuse output paths that cannot be written (OUTPUT_FILES, OUTPUT_DIRS)."""
     def value(flag: str) -> str | None:
         return getattr(args, flag.lstrip("-").replace("-", "_"), None)
-    if args.command == "tune" and args.dry_run:
-        return
     given = []
     for flag in OUTPUT_FILES.get(args.command, ()):
+        if flag == "--output" and getattr(args, "dry_run", False):
+            continue                                   # tune --dry-run writes no gains
         if value(flag) is not None:
             files.check_output_file(value(flag), flag)
             given.append((flag, value(flag)))

@@ -15,9 +15,12 @@ process behind. A Dask ``LocalCluster``'s workers already exit with their parent
 dashboard (the scheduler's HTTP endpoint for health and metrics binds 127.0.0.1 too).
 
 A ``--scheduler`` address is probed before a client is made: a Dask scheduler must answer
-distributed's handshake and an ``identity`` request within ``SCHEDULER_TIMEOUT_S`` (anything
-else listening there, or nothing, is refused as bad input); ``tls://`` addresses use Dask's own
-security configuration (``distributed.comm.tls.*``, e.g. ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``).
+distributed's handshake and an ``identity`` request within ``SCHEDULER_TIMEOUT_S`` and have a
+worker within as long (anything else listening there, or nothing, or no worker, is refused as
+bad input); ``tls://`` addresses use Dask's own security configuration
+(``distributed.comm.tls.*``, e.g. ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``). While a sweep
+waits, :meth:`DaskExecutor.health` ends it once the cluster has had no workers for
+``NO_WORKERS_S`` (its tasks would wait forever).
 """
 
 from __future__ import annotations
