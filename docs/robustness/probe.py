@@ -2,7 +2,10 @@
 a process of its own; writes the outcome table of docs/robustness.md.
 
     python docs/robustness/probe.py [--jobs 2] [--only GROUP] [--markdown docs/robustness.md]
-                                    [--json docs/robustness/probe.json]
+                                    [--json docs/robustness/probe.json] [--tree DIR]
+
+(``--tree``: probe the source tree at DIR instead of this one, e.g. an export of an older
+commit, to compare.)
 
 Every case states what must happen and the probe records what did:
 
@@ -48,7 +51,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[2]        # the tree probed (--tree)
 PYTHON = sys.executable
 DASK = str(Path(PYTHON).with_name("dask"))
 EXPECTED = ("exit 2", "exit 1", "exit 0")
@@ -1170,7 +1173,11 @@ def main() -> int:
     ap.add_argument("--markdown", metavar="OUT.md", help="write the table (docs/robustness.md "
                                                          "includes it between markers)")
     ap.add_argument("--json", metavar="OUT.json", help="every case and its outcome")
+    ap.add_argument("--tree", metavar="DIR", help="the source tree to probe (default: this one)")
     args = ap.parse_args()
+    if args.tree:
+        global ROOT
+        ROOT = Path(args.tree).resolve()
     todo = [c for c in cases() if not args.only or args.only in c.group]
     if shutil.which("openssl") is None:
         todo = [c for c in todo if "tls" not in c.name]

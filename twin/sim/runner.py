@@ -8,7 +8,7 @@ before anything is built. Resource bounds (refused as bad input naming the field
   step follows the stiffest rope segment, so absurd stiffness or mass, or too many segments,
   would otherwise need millions of steps per sample); the same bound for the ODE plant when
   Coulomb friction makes it integrate adaptively;
-* at most ``MAX_PHYSICS_STEPS`` MuJoCo steps per run (~1.5 h of compute for the lab model);
+* at most ``MAX_PHYSICS_STEPS`` MuJoCo steps per run (1.5-3.5 h of compute for the lab model);
 * the run's records must fit in half of this machine's physical memory (``memory_budget``),
   estimated per sample by :func:`run_bytes`.
 """
@@ -22,7 +22,6 @@ from collections.abc import Iterable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
-import scipy.linalg
 
 from controllers.base import Controller, check_controller
 from twin.errors import BadInput
@@ -122,7 +121,7 @@ def check_model(p: PlantParams, plant: str, prefix: str = "params.") -> int:
         dt = choose_timestep(p, f"{prefix}timestep_s")
     except BadInput:
         raise
-    except (ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgError) as e:
+    except (ValueError, np.linalg.LinAlgError) as e:
         # the XML compiler or the eigensolver gave up on these values (nesting depth, a
         # mass matrix that is not positive definite, ...)
         raise BadInput(field, f"the model cannot be built from these values: "
