@@ -610,7 +610,7 @@ try:
     exec(compile(sys.argv[1], "<probe>", "exec"))
 except twin.BadInput as e:
     print(f"BadInput {e}", file=sys.stderr); sys.exit(2)
-except twin.SimulationFailed as e:
+except getattr(twin, "SimulationFailed", twin.SimulationDiverged) as e:
     print(f"SimulationFailed {e}", file=sys.stderr); sys.exit(1)
 """
 
@@ -945,32 +945,50 @@ def orphans_after(tag: str, seconds: float = 5.0) -> list[int]:
     return left
 
 
+def spawn(argv: list[str], cwd: Path, tag: str) -> subprocess.Popen:
+    """A process whose stderr goes to ``cwd/.stderr`` (a pipe would be held open by any orphan,
+    and an orphan would then look like a hang)."""
+    err = (cwd / ".stderr").open("wb")
+    try:
+        return subprocess.Popen(argv, cwd=cwd, env=env(tag), stdout=subprocess.DEVNULL,
+                                stderr=err, start_new_session=True)
+    finally:
+        err.close()
+
+
+def finish(p: subprocess.Popen, cwd: Path, timeout: float) -> str | None:
+    """The stderr of ``p`` once it exits within ``timeout`` s (None: it did not)."""
+    try:
+        p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None
+    path = cwd / ".stderr"
+    text = path.read_text(errors="replace")
+    path.unlink()
+    return text
+
+
 def kill_campaign(scheduler: str | None, sig: int) -> Callable[[Case, Path], Result]:
     def probe(case: Case, cwd: Path) -> Result:
         tag = uuid.uuid4().hex
         t0 = time.perf_counter()
-        p = subprocess.Popen(campaign_argv("c.csv", scheduler), cwd=cwd, env=env(tag),
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                             start_new_session=True)
+        p = spawn(campaign_argv("c.csv", scheduler), cwd, tag)
         got = wait_rows(cwd / "c.csv", 4, 180)
         if got < 0 or p.poll() is not None:
             p.kill()
             kill_tagged(tag)
             return Result("unclean", "the campaign did not get going", time.perf_counter() - t0)
         os.kill(p.pid, sig)
-        try:
-            _, err = p.communicate(timeout=60)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            kill_tagged(tag)
-            return Result("hang", f"no exit within 60 s of {signal.Signals(sig).name}",
-                          time.perf_counter() - t0)
+        err_text = finish(p, cwd, 60)
         left = orphans_after(tag)
         if left:
             kill_tagged(tag)
             return Result("orphan", f"{len(left)} process(es) alive 5 s after "
                                     f"{signal.Signals(sig).name}", time.perf_counter() - t0)
-        err_text = err.decode(errors="replace")
+        if err_text is None:
+            p.kill()
+            return Result("hang", f"no exit within 60 s of {signal.Signals(sig).name}",
+                          time.perf_counter() - t0)
         problems = []
         if "Traceback" in err_text:
             problems.append("traceback on stderr")
@@ -987,9 +1005,7 @@ def kill_campaign(scheduler: str | None, sig: int) -> Callable[[Case, Path], Res
 def kill_pool_worker(case: Case, cwd: Path) -> Result:
     tag = uuid.uuid4().hex
     t0 = time.perf_counter()
-    p = subprocess.Popen(campaign_argv("c.csv"), cwd=cwd, env=env(tag),
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                         start_new_session=True)
+    p = spawn(campaign_argv("c.csv"), cwd, tag)
     if wait_rows(cwd / "c.csv", 4, 180) < 0:
         p.kill()
         kill_tagged(tag)
@@ -999,14 +1015,13 @@ def kill_pool_worker(case: Case, cwd: Path) -> Result:
         p.kill()
         return Result("unclean", "no worker process found", time.perf_counter() - t0)
     os.kill(workers[0], signal.SIGKILL)
-    try:
-        _, err = p.communicate(timeout=60)
-    except subprocess.TimeoutExpired:
+    err = finish(p, cwd, 60)
+    if err is None:
         p.kill()
         kill_tagged(tag)
         return Result("hang", "no exit within 60 s of the worker's death",
                       time.perf_counter() - t0)
-    lines = message_lines(err.decode(errors="replace"))
+    lines = message_lines(err)
     problems = []
     if p.returncode != 1:
         problems.append(f"exit {p.returncode}")
@@ -1048,9 +1063,7 @@ def dask_kill(what: str) -> Callable[[Case, Path], Result]:
         tag = uuid.uuid4().hex
         t0 = time.perf_counter()
         with dask_cluster(tag, workers=2) as (address, procs):
-            p = subprocess.Popen(campaign_argv("c.csv", address), cwd=cwd, env=env(tag),
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                 start_new_session=True)
+            p = spawn(campaign_argv("c.csv", address), cwd, tag)
             if wait_rows(cwd / "c.csv", 4, 180) < 0:
                 p.kill()
                 return Result("unclean", "the campaign did not get going",
@@ -1075,16 +1088,15 @@ def dask_kill(what: str) -> Callable[[Case, Path], Result]:
                                   time.perf_counter() - t0)
                 os.kill(victims[0], signal.SIGKILL)
                 killed = time.perf_counter()
-            try:
-                _, err = p.communicate(timeout=120)
-            except subprocess.TimeoutExpired:
+            err = finish(p, cwd, 120)
+            if err is None:
                 p.kill()
                 return Result("hang", "no exit within 120 s of the kill",
                               time.perf_counter() - t0)
             after = time.perf_counter() - killed
-        lines = message_lines(err.decode(errors="replace"))
+        lines = message_lines(err)
         problems = []
-        if "Traceback" in err.decode(errors="replace"):
+        if "Traceback" in err:
             problems.append("traceback on stderr")
         want = 0 if what == "worker" else 1
         if p.returncode != want:
