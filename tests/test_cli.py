@@ -115,11 +115,12 @@ def test_params_json_has_contract_names(tmp_path):
 
 def test_scenario_overrides_and_flags(tmp_path):
     out = tmp_path / "p.json"
-    f = _scenario(tmp_path, 'preset = "deep-shaft"\n[plant_overrides]\nskip_mass_kg = 20000.0\n')
+    f = _scenario(tmp_path, 'preset = "deep-shaft"\n[plant_overrides]\nload_offset_m = 0.01\n')
     assert main(["params", "--scenario", f, "--json", str(out)]) == 0
-    assert json.loads(out.read_text())["skip_mass_kg"] == 20000.0
+    assert json.loads(out.read_text())["load_offset_m"] == 0.01
     assert main(["params", "--scenario", f, "--preset", "lab", "--json", str(out)]) == 0
-    assert json.loads(out.read_text())["rope_linear_density_kg_m"] == 0.004
+    values = json.loads(out.read_text())            # --preset wins, the overrides still apply
+    assert values["rope_linear_density_kg_m"] == 0.004 and values["load_offset_m"] == 0.01
 
 
 def test_exported_mjcf_steps_in_plain_mujoco_from_rest(tmp_path):

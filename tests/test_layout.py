@@ -5,7 +5,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"twin.errors": 0, "twin.plant": 1, "twin.sim": 2, "twin.gains": 3, "twin.api": 4,
+LAYERS = {"twin.errors": 0, "twin.files": 0, "twin.pool": 0, "twin.plant": 1, "twin.sim": 2, "twin.gains": 3, "twin.api": 4,
           "twin.studies": 5, "twin.io": 6, "twin.gym": 7, "twin": 8}
 
 
@@ -21,9 +21,12 @@ def _imports(path: Path) -> set[str]:
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
-            out |= {f"{node.module}.{a.name}" for a in node.names
+            # "from twin import files" imports the module twin.files, not the package's API
+            subs = {a.name for a in node.names
                     if (ROOT / node.module.replace(".", "/") / f"{a.name}.py").exists()}
+            out |= {f"{node.module}.{s}" for s in subs}
+            if len(subs) < len(node.names):
+                out.add(node.module)
     return out
 
 

@@ -7,6 +7,7 @@ run-time updates (rope lengths, winding disturbance, faults) and the stepping be
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 
@@ -78,11 +79,13 @@ def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (k + k.T), mass
 
 
+@functools.lru_cache(maxsize=32)
 def highest_frequency_rad_s(p: PlantParams, wound_m: float | None = None) -> float:
     """omega_max of the undamped model (drum and rotors free), from K v = w^2 M v, at the
     shortest vertical rope of the run, where segments are stiffest: ``wound_m`` of rope wound
     onto the left compartment at most (the right one winds (1 + eps_r) as much), default the
-    parameter set's hoisting distance (its trapezoid)."""
+    parameter set's hoisting distance (its trapezoid). Cached per parameter set and wound
+    length: a run's checks and its plant ask for the same one."""
     wound = p.hoist_distance_m
     if wound_m is not None:
         wound = max(wound_m, wound_m * (1.0 + p.drum_radius_mismatch))

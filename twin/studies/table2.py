@@ -8,16 +8,17 @@ import contextlib
 import math
 import multiprocessing
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from controllers import registry
+from twin.files import atomic_path
 from twin.gains.factory import make_controller
 from twin.plant.faults import PAPER_WINDOWS, condition_faults
 from twin.plant.params import PRESETS
+from twin.pool import process_pool
 from twin.sim.rollout import Rollout
 from twin.sim.runner import run
 
@@ -52,8 +53,7 @@ def run_table2(seed: int = 0, duration_s: float = 12.0, workers: int = 2,
     context = multiprocessing.get_context("spawn") if live is not None else None
     with contextlib.ExitStack() as stack:
         if workers > 0:
-            ex = stack.enter_context(ProcessPoolExecutor(max_workers=workers,
-                                                         mp_context=context))
+            ex = stack.enter_context(process_pool(workers, context))
             results = ex.map(_one, jobs)
         else:
             results = map(_one, jobs)
@@ -133,7 +133,8 @@ def figures(runs: dict[tuple[int, str], Rollout], out_dir: str) -> list[str]:
     def save(fig, title: str, name: str) -> str:
         fig.suptitle(title)
         fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
+        with atomic_path(out / name) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
         return str(out / name)
 
