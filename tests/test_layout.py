@@ -5,8 +5,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"twin.errors": 0, "twin.files": 0, "twin.pool": 0, "twin.plant": 1, "twin.sim": 2, "twin.gains": 3, "twin.api": 4,
-          "twin.studies": 5, "twin.io": 6, "twin.gym": 7, "twin": 8}
+LAYERS = {"twin.errors": 0, "twin.files": 0, "twin.pool": 0, "twin.plant": 1, "twin.sim": 2,
+          "twin.gains": 3, "twin.api": 4, "twin.studies": 5, "twin.io": 6, "twin.gym": 7, "twin": 8}
 
 
 def _layer(module: str) -> int:
