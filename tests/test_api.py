@@ -25,7 +25,7 @@ def _same(a: twin.Rollout, b: twin.Rollout) -> None:
 
 @pytest.mark.parametrize("module", ["twin.api", "twin.plant.params", "twin.plant.faults",
                                     "twin.io.scenario", "twin.gains.factory",
-                                    "twin.io.recording"])
+                                    "twin.io.recording", "twin.plant.profile"])
 def test_docstring_examples_run(module):
     result = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0

@@ -103,7 +103,13 @@ def condition_faults(condition: int, duration: float | None = None,
                      field: str = "condition") -> list[Fault]:
     """The paper's condition k (1 = no faults) on the right EMA, in both fault windows; with
     ``duration``, windows are cut to the run (a shorter run sees the faults that fit).
-    BadInput naming ``field`` for another k."""
+    BadInput naming ``field`` for another k.
+
+    >>> [(f.kind, f.magnitude, f.start, f.stop) for f in condition_faults(4)][:2]
+    [('efficiency', 1.0, 2.5, 4.0), ('resistance', 0.1, 2.5, 4.0)]
+    >>> len(condition_faults(4, duration=6.0)), condition_faults(1)
+    (2, [])
+    """
     if isinstance(condition, bool) or condition not in CONDITIONS:
         raise BadInput(field, f"must be 1, 2, 3 or 4 (got {condition!r})")
     spec = CONDITIONS[condition]

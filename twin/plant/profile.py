@@ -176,7 +176,18 @@ def _number(v: Any, key: str) -> float:
 class Profile:
     """The drum's schedule: see the module docstring. Lengths m, times s; ``jerk_m_s3`` is
     used by ``s-curve`` only, ``time_s``/``position_m``/``csv`` by ``table`` only (``csv`` is
-    the file the arrays were read from, kept for the scenario's round trip)."""
+    the file the arrays were read from, kept for the scenario's round trip).
+
+    A full-speed deep-shaft trip down, jerk-limited (negative distances lower):
+
+    >>> down = Profile(kind="s-curve", distance_m=(-1400.0,), speed_m_s=18.0,
+    ...                accel_m_s2=1.0, jerk_m_s3=0.5)
+    >>> down.travel_range_m()
+    (-1400.0, 0.0)
+
+    Pass it as ``twin.simulate(p, controller, profile=down)``, or as ``[profile]`` in a
+    scenario file.
+    """
 
     kind: str = "trapezoid"
     distance_m: tuple[float, ...] = (1.0,)
@@ -331,7 +342,13 @@ class Profile:
 @dataclass(frozen=True)
 class Estop:
     """Emergency stop at ``time`` s: the drum runs on for ``delay_s``, then brakes at
-    ``decel_m_s2`` (rope travel) to rest and is held."""
+    ``decel_m_s2`` (rope travel) to rest and is held.
+
+    >>> Estop(time=20.0, decel_m_s2=5.0, delay_s=0.2)
+    Estop(time=20.0, decel_m_s2=5.0, delay_s=0.2, kind='estop')
+
+    Pass it in ``events=`` to ``twin.simulate`` (scenario files: ``[[events]]``).
+    """
 
     time: float
     decel_m_s2: float
@@ -356,7 +373,12 @@ class Estop:
 
 @dataclass(frozen=True)
 class LoadChange:
-    """``mass_kg`` of payload added (negative: removed) over ``start`` .. ``stop`` s."""
+    """``mass_kg`` of payload added (negative: removed) over ``start`` .. ``stop`` s, ramped
+    linearly over the window.
+
+    >>> LoadChange(start=1.0, stop=6.0, mass_kg=20000.0)       # loading 20 t at the bottom
+    LoadChange(start=1.0, stop=6.0, mass_kg=20000.0, kind='load')
+    """
 
     start: float
     stop: float
