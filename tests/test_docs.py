@@ -20,7 +20,7 @@ README = (ROOT / "README.md").read_text()
 PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", ROOT / "models" / "README.md",
          *sorted((ROOT / "docs").glob("*.md"))]
 # pages other work will add; the guide marks them as placeholders until then
-PLACEHOLDERS = {"docs/operations.md", "docs/robustness.md"}
+PLACEHOLDERS: set[str] = set()
 
 
 def _blocks(text: str, lang: str) -> list[str]:

@@ -294,16 +294,15 @@ def _afodst_condition_2_rms(job: tuple[str, int]) -> float:
 def test_afodst_closed_loop_with_friction_agrees_with_ode():
     """Issue 4's criterion: AFODST with its stored gains on condition 2, lab preset as it is
     (drivetrain friction on), the MuJoCo twin at its default step against the ODE plant: the
-    mean rms over seeds 0-7 within 10 %. MuJoCo's step is first order in dt and this loop
-    shows it: ODE / MJCF over these seeds 1.064 at the default 0.1 ms, 1.112 at 0.2 ms and
-    1.035 at 0.05 ms (64 seeds: 1.061, 1.111, 1.032; docs/validation.md), so the test also
-    fails if the default step is coarsened back to 0.2 ms. ~12 s per ODE run: the 16 runs go
-    to two worker processes."""
+    mean rms over seeds 0-7 within 3 % (issue 4 asked for 10 %). Measured with the
+    tension-only rope elements: ODE / MJCF over these seeds 1.004 at the default 0.1 ms
+    (1.008 at 0.2 ms, 1.000 at 0.05 ms; before them 1.064, 1.112, 1.035:
+    docs/validation.md). ~12 s per ODE run: the 16 runs go to two worker processes."""
     jobs = [(plant, s) for plant in ("mujoco", "ode") for s in range(8)]
     with ProcessPoolExecutor(2) as ex:
         rms = np.array(list(ex.map(_afodst_condition_2_rms, jobs)))
     mj, od = rms[:8], rms[8:]
-    assert od.mean() == pytest.approx(mj.mean(), rel=0.10)
+    assert od.mean() == pytest.approx(mj.mean(), rel=0.03)
 
 
 def test_same_seed_same_run_other_seed_other_winding(lab):

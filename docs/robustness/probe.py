@@ -221,6 +221,49 @@ def cases() -> list[Case]:
     add(run_sc(g, "seed 2^63-1 (control)", 'seed = 9223372036854775807\nduration = 0.05\n',
                "", expect="exit 0"))
 
+    # -- operations: [profile] and [[events]] ------------------------------------------------
+    g = "profiles and events"
+    head = 'duration = 3.0\n'
+    for name, text, field in [
+        ("profile not a table", 'profile = 3\n', "profile"),
+        ("profile kind unknown", '[profile]\nkind = "zigzag"\n', "profile.kind"),
+        ("profile unknown key", '[profile]\nbogus = 1\n', "profile.bogus"),
+        ("profile speed negative", '[profile]\nspeed_m_s = -0.1\n', "profile.speed_m_s"),
+        ("profile accel zero", '[profile]\naccel_m_s2 = 0.0\n', "profile.accel_m_s2"),
+        ("s-curve jerk nan", '[profile]\nkind = "s-curve"\njerk_m_s3 = nan\n',
+         "profile.jerk_m_s3"),
+        ("trip past the sheave (10 m on 2.5 m of rope)", '[profile]\ndistance_m = 10.0\n',
+         "profile.distance_m"),
+        ("distance a string", '[profile]\ndistance_m = "far"\n', "profile.distance_m"),
+        ("table times not increasing",
+         '[profile]\nkind = "table"\ntime_s = [0.0, 2.0, 1.0]\nposition_m = [0.0, 0.1, 0.2]\n',
+         "profile.time_s"),
+        ("table arrays of different lengths",
+         '[profile]\nkind = "table"\ntime_s = [0.0, 1.0, 2.0]\nposition_m = [0.0, 0.1]\n',
+         "profile.time_s"),
+        ("table csv missing", '[profile]\nkind = "table"\ncsv = "nope.csv"\n', "profile.csv"),
+        ("events not an array", 'events = 3\n', "events"),
+        ("event kind unknown", '[[events]]\nkind = "earthquake"\ntime = 1.0\n',
+         "events[0].kind"),
+        ("estop after the run", '[[events]]\nkind = "estop"\ntime = 9.0\ndecel_m_s2 = 1.0\n',
+         "events[0].time"),
+        ("estop deceleration negative",
+         '[[events]]\nkind = "estop"\ntime = 1.0\ndecel_m_s2 = -1.0\n',
+         "events[0].decel_m_s2"),
+        ("load stop before start",
+         '[[events]]\nkind = "load"\nstart = 2.0\nstop = 1.0\nmass_kg = 1.0\n',
+         "events[0].stop"),
+        ("unloading more than the skip",
+         '[[events]]\nkind = "load"\nstart = 1.0\nstop = 2.0\nmass_kg = -100.0\n',
+         "events[0].mass_kg"),
+    ]:
+        add(run_sc(g, name, head + text, field))
+    add(run_sc(g, "lowering with an estop and a load (control)",
+               head + '[profile]\nkind = "s-curve"\ndistance_m = -1.0\njerk_m_s3 = 0.2\n'
+               '[[events]]\nkind = "estop"\ntime = 2.0\ndecel_m_s2 = 0.2\n'
+               '[[events]]\nkind = "load"\nstart = 0.1\nstop = 0.4\nmass_kg = 0.5\n', "",
+               expect="exit 0"))
+
     # -- parameter values -------------------------------------------------------------------
     for name, value in [("skip_mass_kg", "-1.0"), ("skip_mass_kg", "0.0"),
                         ("skip_mass_kg", "1e30"), ("skip_mass_kg", "nan"),
