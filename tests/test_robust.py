@@ -663,3 +663,23 @@ def test_the_local_cluster_listens_on_loopback_only():
         listening = [c.laddr for proc in [me, *me.children(recursive=True)]
                      for c in proc.net_connections(kind="inet") if c.status == "LISTEN"]
     assert listening and all(addr.ip == "127.0.0.1" for addr in listening), listening
+
+
+def test_a_trace_with_both_load_cells_slack_writes_inf_without_a_warning(tmp_path):
+    """Positive feedback on the tension-only ropes: bounded (the current limit and the
+    carriage travel), both load cells slack at times; the trace's dF/F_avg there is inf, as
+    max_ratio counts it, and numpy prints no division warning on stderr."""
+    gains = tmp_path / "g.json"
+    gains.write_text('{"controllers": {"pid": {"gains": {"kp_tension": -50.0}}}}')
+    trace = tmp_path / "r.csv"
+    p = subprocess.run([sys.executable, "-m", "twin", "run", "--controller", "pid", "--gains",
+                        str(gains), "--duration", "3", "--trace", str(trace), "--json",
+                        str(tmp_path / "r.json"), "-q"], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    rows = list(csv.DictReader(trace.open()))
+    ratio = [r["tension_ratio"] for r in rows
+             if float(r["tension_left_n"]) == 0.0 == float(r["tension_right_n"])]
+    assert ratio and set(ratio) == {"inf"}
+    m = json.loads((tmp_path / "r.json").read_text())["metrics"]
+    assert m["max_ratio"] is None and not m["within_regulation"]     # inf: JSON null

@@ -144,6 +144,14 @@ class Raises(_Base):
             raise ZeroDivisionError("boom")
         return y.current_a.copy()
 
+class Diverges(_Base):
+    """Reports its own divergence (e.g. an observer state blowing up) at 0.05 s."""
+    def step(self, t, y):
+        if t >= 0.05:
+            import twin
+            raise twin.SimulationDiverged(t, "observer state", 1e12)
+        return y.current_a.copy()
+
 class WrongShape(_Base):
     def step(self, t, y):
         return np.zeros(3)
@@ -496,18 +504,22 @@ def cases() -> list[Case]:
     for name, ctrl in [("controller returns NaN at 0.05 s", "userctl:NanAt"),
                        ("controller returns -inf at 0.05 s", "userctl:InfAt"),
                        ("controller raises at 0.05 s", "userctl:Raises"),
+                       ("controller reports a divergence at 0.05 s", "userctl:Diverges"),
                        ("controller returns 3 currents", "userctl:WrongShape"),
                        ("controller returns text", "userctl:Text")]:
         for plant in ("mujoco", "ode"):
             add(Case(g, f"{name} ({plant})", "exit 1",
                      ["run", "--controller", ctrl, "--plant", plant, "--duration", "0.2", *outs],
                      files=files, outputs={"json": "r.json", "trace": "r.csv", "record": "r.rrd"}))
+    # Positive feedback no longer diverges since the ropes are tension-only (issue 12): the
+    # drive's current limit and the carriage's travel bound it (lab, 3 s: one rope slack for
+    # 2.2 s, the other at 613 N, 34.5 x static). A control, not a failure.
     for plant in ("mujoco", "ode"):
-        add(Case(g, f"PID with a negative tension gain diverges ({plant})", "exit 1",
-                 ["run", "--controller", "pid", "--gains", "g.json", "--plant", plant,
-                  "--duration", "3", *outs],
+        add(Case(g, f"PID with a negative tension gain (control: bounded, ropes slack; {plant})",
+                 "exit 0", ["run", "--controller", "pid", "--gains", "g.json", "--plant", plant,
+                            "--duration", "3", *outs],
                  files={"g.json": '{"controllers": {"pid": {"gains": {"kp_tension": -50.0}}}}'},
-                 outputs={"json": "r.json", "trace": "r.csv", "record": "r.rrd"}, timeout=120))
+                 timeout=120))
     add(Case(g, "controller commands 1e300 A (control: clipped, no MuJoCo warning)", "exit 0",
              ["run", "--controller", "userctl:Huge", "--duration", "0.2", "--json", "r.json"],
              files=files))

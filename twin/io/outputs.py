@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from typing import Any
 
 import numpy as np
@@ -65,7 +66,10 @@ def trace_table(r: Rollout) -> np.ndarray:
     ind = ind[:n] if ind is not None else np.stack([nan, nan], axis=1)
     mu = r.telemetry.get("allocation_mu")
     mu = mu[:n] if mu is not None else nan
-    cols = [r.time_s[:n], t[:, 0], t[:, 1], d_f, d_f / t.mean(axis=1),
+    with np.errstate(divide="ignore", invalid="ignore"):     # both load cells slack
+        ratio = d_f / t.mean(axis=1)
+    ratio = np.where(np.isnan(ratio), math.inf, ratio)          # as max_ratio counts it
+    cols = [r.time_s[:n], t[:, 0], t[:, 1], d_f, ratio,
             r.current_cmd_a[:n, 0], r.current_cmd_a[:n, 1], r.carriage_m[:n, 0],
             r.carriage_m[:n, 1], ind[:, 0], ind[:, 1], mu,
             r.current_a[:n, 0], r.current_a[:n, 1], r.motor_speed_rad_s[:n, 0],
