@@ -68,11 +68,18 @@ JSON_COMMANDS = {
 }
 
 
+def _strict_json(text: str):
+    """Standard JSON only: Python's reader would also take NaN and Infinity."""
+    def refuse(name: str):
+        raise ValueError(f"non-standard JSON constant {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
 @pytest.mark.parametrize("name", sorted(JSON_COMMANDS))
 def test_json_dash_prints_only_json_on_stdout(name, capsys):
     assert main([*JSON_COMMANDS[name], "--json", "-"]) == 0
     out, err = capsys.readouterr()
-    json.loads(out)                             # the whole of stdout is one JSON document
+    _strict_json(out)                           # the whole of stdout is one JSON document
     if name in ("run", "validate", "table2", "bench"):
         assert err.strip()                      # the human text went to stderr instead
 
@@ -83,7 +90,7 @@ def test_campaign_json_dash_prints_only_json(tmp_path, capsys):
                  "--window", "0.2", "--workers", "1", "--csv", str(tmp_path / "c.csv"),
                  "--json", "-"]) == 0
     out, err = capsys.readouterr()
-    assert json.loads(out)["summary"] and "1 cases" in err
+    assert _strict_json(out)["summary"] and "1 cases" in err
 
 
 def test_export_mjcf_stdout_is_only_the_model(capsys):

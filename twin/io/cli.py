@@ -469,7 +469,7 @@ def cmd_table2(args: argparse.Namespace) -> int:
         raise
     md = table2.markdown(rows)
     if args.json:
-        outputs.write_json(_plain({"rows": rows, "shape": table2.shape_summary(rows)}),
+        outputs.write_json({"rows": rows, "shape": table2.shape_summary(rows)},
                            args.json)
     if args.markdown:
         outputs.write_text(args.markdown, md)
@@ -560,7 +560,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                                      f"--budget {budget}", output)
             note(f"wrote {output}")
         if args.json:
-            outputs.write_json({"preset": args.preset, "scales": _plain(scales)}, args.json)
+            outputs.write_json({"preset": args.preset, "scales": scales}, args.json)
         return 0
     scenarios = (tuning.ROBUST_SCENARIOS if args.robust else ()) + (
         tuning_scenarios(args.scenarios, args.preset) if args.scenarios else ())
@@ -587,20 +587,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         note(f"wrote {output}")
     if args.json:
         outputs.write_json({"preset": args.preset, "objective": args.objective,
-                            "budget": budget, "results": _plain(results)}, args.json)
+                            "budget": budget, "results": results}, args.json)
     return 0
-
-
-def _plain(v: Any) -> Any:
-    """``v`` as plain JSON values: numpy numbers and arrays as Python ones, non-finite
-    floats as null (outputs.json_value, all the way down)."""
-    if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
-    if hasattr(v, "tolist"):                 # numpy scalars and arrays
-        return _plain(v.tolist())
-    return outputs.json_value(v)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

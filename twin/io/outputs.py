@@ -89,9 +89,22 @@ def write_trace(r: Rollout, path: str) -> None:
     files.write_text(path, buf.getvalue())
 
 
+def plain(v: Any) -> Any:
+    """``v`` as plain JSON values: numpy numbers and arrays as Python ones, non-finite
+    floats as null (:func:`json_value`, all the way down)."""
+    if isinstance(v, dict):
+        return {str(k): plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [plain(x) for x in v]
+    if hasattr(v, "tolist"):                 # numpy scalars and arrays
+        return plain(v.tolist())
+    return json_value(v)
+
+
 def write_json(obj: Any, path: str) -> None:
-    """``obj`` as JSON to ``path`` (atomically; ``"-"`` = standard output)."""
-    files.write_text(path, json.dumps(obj, indent=2) + "\n")
+    """``obj`` as standard JSON to ``path`` (atomically; ``"-"`` = standard output):
+    non-finite numbers are null, never the non-standard ``Infinity``/``NaN``."""
+    files.write_text(path, json.dumps(plain(obj), indent=2, allow_nan=False) + "\n")
 
 
 def write_text(path: str, text: str) -> None:
