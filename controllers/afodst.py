@@ -5,6 +5,7 @@ barrier Lyapunov function (eqs. 28-44). See observer.py, allocation.py, dsc.py."
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,6 +15,8 @@ from controllers.base import DesignModel, Measurements
 from controllers.dsc import DscGains, DynamicSurface
 from controllers.observer import FaultObserver, ObserverGains
 
+COMPENSATION_RULES = ("efficiency", "share", "full")
+
 
 @dataclass(frozen=True)
 class AfodstGains:
@@ -22,7 +25,12 @@ class AfodstGains:
     indicator_ref: float = 50.0     # rad/s: indicator value that counts as a 'medium' fault
     #                                 (calibrated with the dead band: twin/gains/tuning.py)
     lmi_w: tuple[tuple[float, float], tuple[float, float]] | None = None   # solved W of eq. 15
-    share_weighted_compensation: bool = True   # False: the paper's full -f_hat (see step)
+    # How -f_hat is weighted per EMA (see step): "efficiency" (from the estimated torque
+    # efficiency eta_hat), "share" (by the allocation share, min(1, 2 share)) or "full" (the
+    # paper's -f_hat unweighted).
+    compensation: str = "efficiency"
+    efficiency_time_s: float = 0.5    # s: forgetting time of the eta_hat regression
+    efficiency_floor: float = 0.3     # eta_hat below which the compensation fades to zero
 
     @classmethod
     def from_dict(cls, d: dict) -> AfodstGains:
@@ -31,7 +39,16 @@ class AfodstGains:
                                for k, v in d.pop("observer", {}).items()})
         dsc = DscGains(**d.pop("dsc", {}))
         w = d.pop("lmi_w", None)
+        if "share_weighted_compensation" in d:      # the gains files' former flag
+            d["compensation"] = "share" if d.pop("share_weighted_compensation") else "full"
         return cls(observer=obs, dsc=dsc, lmi_w=tuple(map(tuple, w)) if w else None, **d)
+
+    def __post_init__(self) -> None:
+        if self.compensation not in COMPENSATION_RULES:
+            raise ValueError(f"compensation must be one of {', '.join(COMPENSATION_RULES)} "
+                             f"(got {self.compensation!r})")
+        if not (self.efficiency_time_s > 0 and 0 < self.efficiency_floor <= 1):
+            raise ValueError("efficiency_time_s must be > 0 and efficiency_floor in (0, 1]")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -41,6 +58,7 @@ class AfodstControl:
     name = "afodst"
     brakes_on = False
     telemetry_keys = {"fault_indicator": 2, "allocation_mu": 1, "fault_estimate": 2,
+                      "efficiency_estimate": 2,
                       "speed_estimate": 2, "speed_reference": 2, "speed_tracking_error": 2}
 
     def __init__(self, model: DesignModel, gains: AfodstGains | None = None):
@@ -56,6 +74,56 @@ class AfodstControl:
         self.observer.reset()
         self.dsc.reset()
         self.mu = 0.5
+        self.eta_hat = [1.0, 1.0]
+        self._eta_num = [0.0, 0.0]
+        self._eta_den = [0.0, 0.0]
+        self._u_prev: list[float] | None = None
+
+    def _compensation_weights(self, current: np.ndarray) -> tuple[float, float]:
+        """The weight of -f_hat per EMA. The paper adds -f_hat to each EMA's current. For an
+        efficiency loss z_mulf that is a geometric series u/(1 - z_mulf): right for a partial
+        loss, but for a dead EMA it drives the current to the limit and kicks when torque
+        returns.
+
+        "efficiency": weight min(1, eta_hat / efficiency_floor), eta_hat the EMA's estimated
+        torque efficiency (produced over commanded torque). The observer's model is
+        z2' = b1 u - b3 F - b2 z2 + f, so an efficiency loss shows as f = -z_mulf b1 u and
+        eta = 1 + f / (b1 u). eta_hat is its least-squares fit over a forgetting time:
+        1 + <f_x u> / (<b1 u^2> + band^2 / b1), with f_x the residual beyond the friction dead
+        band (a residual inside the friction bound F_c/J_hs is no evidence, observer.py) and
+        the regulariser band^2 / b1 = b1 i_c^2, i_c = band / b1 the current that makes the
+        friction torque: while the current stays below it eta_hat stays near 1. A weakened
+        EMA that must still hold its load keeps its full compensation (deep shaft); a dead
+        one, whose eta_hat falls to ~0, is not compensated (lab condition 4).
+
+        "share": weight min(1, 2 share) by the allocation share: full while mu = 0.5, fading
+        on an EMA the allocation has written off. Measured cost: where an EMA must hold a load
+        torque well above its friction (deep shaft, 13 N m against 2 N m) it starves a merely
+        weakened EMA (docs/deep_shaft.md). "full": the paper's -f_hat."""
+        g = self.g
+        if g.compensation == "full":
+            return 1.0, 1.0
+        if g.compensation == "share":
+            return min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
+        obs, b1 = self.observer, self.dsc.b1
+        band = obs.g.indicator_deadband
+        u_prev = self._u_prev or current.tolist()   # the current held over the last sample
+        a = self.m.sample_period_s / g.efficiency_time_s
+        floor = band * band / b1
+        weights = []
+        for i in range(2):
+            f = obs.fault[i][1]
+            excess = abs(f) - band
+            fx = math.copysign(excess, f) if excess > 0 else 0.0
+            u = u_prev[i]
+            self._eta_num[i] += a * (fx * u - self._eta_num[i])
+            self._eta_den[i] += a * (b1 * u * u - self._eta_den[i])
+            eta = 1.0 + self._eta_num[i] / (self._eta_den[i] + floor)
+            eta = min(max(eta, 0.0), 1.0)
+            self.eta_hat[i] = eta
+            weights.append(min(1.0, eta / g.efficiency_floor))
+        self._u_prev = current.tolist()
+        return weights[0], weights[1]
 
     def step(self, t: float, y: Measurements) -> np.ndarray:
         obs = self.observer
@@ -65,23 +133,14 @@ class AfodstControl:
         d_f = t1 - t2
         self.dsc.virtual_speeds(d_f, y.carriage_velocity_m_s, self.mu)
         f_hat = [obs.fault[0][1], obs.fault[1][1]]             # = obs.fault_estimate
-        # The paper adds -f_hat to each EMA's current. For an efficiency loss z_mulf that is a
-        # geometric series u/(1 - z_mulf): fine for partial loss, but for a dead EMA it drives
-        # the current to the limit and kicks when torque returns. The compensation is weighted
-        # by the EMA's allocation share, min(1, 2 share): full (as the paper) while mu = 0.5,
-        # fading on an EMA the allocation has written off. Measured cost: where an EMA must
-        # hold a load torque well above its friction (deep shaft, 13 N m against 2 N m) the
-        # fading also starves a merely weakened EMA (docs/deep_shaft.md).
-        if self.g.share_weighted_compensation:
-            w1, w2 = min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
-        else:
-            w1 = w2 = 1.0
+        w1, w2 = self._compensation_weights(y.current_a)
         u = self.dsc.currents(y.motor_speed_rad_s, y.ema_force_n,
                               [-w1 * f_hat[0], -w2 * f_hat[1]])
         tel = self.telemetry
         tel["fault_indicator"] = tuple(obs.indicator)      # snapshots: updated in place
         tel["allocation_mu"] = self.mu
         tel["fault_estimate"] = f_hat
+        tel["efficiency_estimate"] = tuple(self.eta_hat)
         tel["speed_estimate"] = obs.speed_estimate
         tel["speed_reference"] = tuple(self.dsc.zbar)
         tel["speed_tracking_error"] = tuple(self.dsc.e2)

@@ -150,7 +150,7 @@ def test_written_out_rbf_terms_equal_the_rbf_layer_exactly():
         assert obs.fault[i][1] == -(obs.g.alpha[1] * e2 + obs.g.delta[1] * chi2 + comp2)
 
 
-def test_full_compensation_option_differs_only_when_the_allocation_moves():
+def test_share_and_full_compensation_differ_only_when_the_allocation_moves():
     import dataclasses as dc
 
     from controllers import AfodstGains
@@ -158,9 +158,46 @@ def test_full_compensation_option_differs_only_when_the_allocation_moves():
     rng = np.random.default_rng(2)
     ys = [Measurements.view(rng.normal(size=(7, 2)) * [[1], [1], [10], [1e-4], [1e-3], [10],
                                                         [0.1]]) for _ in range(50)]
-    weighted = AfodstControl(MODEL, AfodstGains())
-    full = AfodstControl(MODEL, dc.replace(AfodstGains(), share_weighted_compensation=False))
+    weighted = AfodstControl(MODEL, dc.replace(AfodstGains(), compensation="share"))
+    full = AfodstControl(MODEL, dc.replace(AfodstGains(), compensation="full"))
     out = [(weighted.step(0.0, y).copy(), full.step(0.0, y).copy(), weighted.mu) for y in ys]
     same = [np.array_equal(a, b) for a, b, mu in out if mu == 0.5]
     moved = [not np.array_equal(a, b) for a, b, mu in out if abs(mu - 0.5) > 0.05]
     assert all(same) and moved and all(moved)
+
+
+def test_former_compensation_flag_of_gains_files_maps_to_the_rule():
+    from controllers import AfodstGains
+
+    assert AfodstGains.from_dict({"share_weighted_compensation": True}).compensation == "share"
+    assert AfodstGains.from_dict({"share_weighted_compensation": False}).compensation == "full"
+    with pytest.raises(ValueError, match="compensation"):
+        AfodstGains(compensation="half")
+
+
+@pytest.mark.parametrize("loss, eta", [(0.6, 0.4), (1.0, 0.0), (0.0, 1.0)])
+def test_efficiency_estimate_recovers_the_torque_efficiency_from_the_residual(loss, eta):
+    """An efficiency loss z_mulf shows in the observer as f = -z_mulf b1 u (observer.py);
+    the regression must return eta = 1 - z_mulf and weight -f_hat fully above the floor,
+    not at all for a dead EMA. Dead band 0 here, so the estimate is exact; a residual inside
+    the dead band (a healthy EMA's friction) must read as eta = 1."""
+    import dataclasses as dc
+
+    from controllers import AfodstGains
+
+    g = AfodstGains(compensation="efficiency", efficiency_time_s=0.05, efficiency_floor=0.3)
+    c = AfodstControl(MODEL, dc.replace(g, observer=dc.replace(g.observer,
+                                                               indicator_deadband=0.0)))
+    b1 = MODEL.torque_constant_n_m_a / MODEL.motor_inertia_kg_m2
+    u = np.array([0.4, -0.7])
+    for _ in range(2000):                       # 40 forgetting times
+        c.observer.fault = [[0.0, -loss * b1 * u[0]], [0.0, -loss * b1 * u[1]]]
+        w = c._compensation_weights(u)
+    assert c.eta_hat == pytest.approx([eta, eta], abs=1e-9)
+    assert w == pytest.approx((min(1.0, eta / 0.3),) * 2)
+    banded = AfodstControl(MODEL, dc.replace(g, observer=dc.replace(g.observer,
+                                                                    indicator_deadband=2500.0)))
+    for _ in range(500):
+        banded.observer.fault = [[0.0, -2400.0], [0.0, 2400.0]]      # inside the band
+        w = banded._compensation_weights(u)
+    assert banded.eta_hat == [1.0, 1.0] and w == (1.0, 1.0)

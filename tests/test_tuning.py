@@ -151,3 +151,22 @@ def test_robust_tuning_cli_refusals(tmp_path, capsys):
     assert main(["tune", "--controller", "pid", "--scenarios", str(bad), "--dry-run"]) == 2
     err = capsys.readouterr().err.strip()
     assert "bad.toml: faults[0].stop" in err and len(err.splitlines()) == 1
+
+
+def test_indicator_only_calibration_cli_refusals(capsys):
+    assert main(["tune", "--indicator-only", "--dry-run"]) == 2          # lab: with its gains
+    assert "--indicator-only" in capsys.readouterr().err
+    assert main(["tune", "--preset", "deep-shaft", "--controller", "pid", "--indicator-only",
+                 "--dry-run"]) == 2
+    assert "--indicator-only" in capsys.readouterr().err
+
+
+def test_preset_entries_merge_so_a_scale_keeps_its_indicator_calibration(tmp_path):
+    path = tmp_path / "g.json"
+    tuning.save_preset_scale("deep-shaft", {"afodst": {"scale": 0.003}}, "scale cmd", path)
+    tuning.save_preset_scale("deep-shaft", {"afodst": {"indicator_deadband": 44.0,
+                                                       "indicator_ref": 2.2}}, "ind cmd", path,
+                             "indicator_command")
+    entry = json.loads(path.read_text())["presets"]["deep-shaft"]["afodst"]
+    assert entry == {"scale": 0.003, "command": "scale cmd", "indicator_deadband": 44.0,
+                     "indicator_ref": 2.2, "indicator_command": "ind cmd"}

@@ -24,9 +24,9 @@ docs/deep_shaft.md (measurements, not designs; stored gains throughout):
   MJCF) with a 95 % bootstrap interval (docs/validation.md; sets ACCURACY_OMEGA_DT in
   twin/plant/mujoco_plant.py; the ODE runs take ~12 s each: ~9 min on two workers);
 * ``deep-allocation``: AFODST on the deep-shaft cycle (scenarios/deep_shaft_cycle.toml) with the
-  stored gains, with the fault indicator calibrated on the deep shaft's own no-fault cycle, and
-  with that plus the paper's full fault compensation; and the lab's condition 4 with full
-  compensation, seeds 0-4 (docs/deep_shaft.md). Columns: rms, max ratio, max mu.
+  lab's fault indicator and with the deep shaft's own (stored), under each fault-compensation
+  rule (efficiency, share, full); and the lab's condition 4 under each rule, seeds 0-4
+  (docs/deep_shaft.md). Columns: rms, max ratio, max mu.
 
 Each runs its rollouts on two worker processes and prints one line per variant."""
 
@@ -40,7 +40,7 @@ import numpy as np
 
 from controllers import AfodstControl, dsc
 from twin import design_model, make_controller, simulate
-from twin.gains.tuning import calibrated_indicator
+from twin.gains.factory import with_indicator
 from twin.plant.faults import condition_faults
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.params import PRESETS
@@ -138,28 +138,27 @@ def paired_ratio(ref: np.ndarray, x: np.ndarray, resamples: int = 20000) -> tupl
     return ref.mean() / x.mean(), *np.quantile(boot, [0.025, 0.975])
 
 
-def _deep_allocation(args: tuple[str, int]) -> tuple:
-    variant, seed = args
-    if variant == "lab condition 4, full compensation":
-        g = dataclasses.replace(make_controller("afodst", LAB).g,
-                                share_weighted_compensation=False)
+def _deep_allocation(args: tuple[str, str, int]) -> tuple:
+    """(where, compensation rule, seed): "lab 4" the lab's condition 4; "deep, lab indicator"
+    the deep-shaft cycle with the lab's dead band (2502 rad/s^2, as before the preset's own
+    calibration); "deep" the cycle with the stored deep-shaft calibration."""
+    where, rule, seed = args
+    if where == "lab 4":
+        g = dataclasses.replace(make_controller("afodst", LAB).g, compensation=rule)
         r = _afodst(4, seed, g)
     else:
         from twin.io.scenario import load
         sc = load("scenarios/deep_shaft_cycle.toml")
         p = sc.params()
-        g = make_controller("afodst", p).g
-        if variant != "deep, stored":
-            # calibrated on the preset's own no-fault cycle, allocation held at 0.5 meanwhile
-            off = dataclasses.replace(g, observer=dataclasses.replace(
-                g.observer, indicator_deadband=1e12))
-            g = dataclasses.replace(
-                calibrated_indicator(off, p, sc.duration),
-                share_weighted_compensation=variant != "deep, calibrated, full compensation")
+        g = dataclasses.replace(make_controller("afodst", p).g, compensation=rule)
+        if where == "deep, lab indicator":
+            lab = make_controller("afodst", LAB).g
+            g = with_indicator(g, lab.observer.indicator_deadband, lab.indicator_ref)
         r = simulate(p, AfodstControl(design_model(p), g), faults=sc.fault_list(),
                      duration_s=sc.duration, seed=sc.seed)
     m = r.metrics()
-    return variant, (m["rms_n"], m["max_ratio"], float(np.nanmax(r.telemetry["allocation_mu"])))
+    return (where, rule), (m["rms_n"], m["max_ratio"],
+                           float(np.nanmax(r.telemetry["allocation_mu"])))
 
 
 RUNS = {
@@ -172,8 +171,9 @@ RUNS = {
                        for s in range(32)]),
     "friction-level": (_friction_level, [(f, s) for f in (0.095, 0.1, 0.105) for s in range(32)]),
     "deep-allocation": (_deep_allocation, [
-        ("deep, stored", 0), ("deep, calibrated", 0), ("deep, calibrated, full compensation", 0),
-        *[("lab condition 4, full compensation", s) for s in range(5)]]),
+        ("deep, lab indicator", "efficiency", 0),
+        *[("deep", rule, 0) for rule in ("efficiency", "share", "full")],
+        *[("lab 4", rule, s) for rule in ("efficiency", "share", "full") for s in range(5)]]),
     "allocation-held": (_allocation_held, [(c, s) for c in (3, 4) for s in range(5)]),
     "timestep": (_timestep, [(pl, dt, s) for pl, dt in (("ode", 0.0), ("mujoco", 2e-4),
                                                           ("mujoco", 1e-4), ("mujoco", 5e-5))

@@ -9,7 +9,8 @@ Format::
      "presets": {"deep-shaft": {"afodst": {"scale": 0.003, "command": ...}, ...}}}
 
 ``controllers`` holds lab-tuned gains (``dataclasses.asdict`` of the controller's gains);
-``presets`` the tension-loop scale factors that map them to another preset.
+``presets`` the tension-loop scale factors that map them to another preset and, for AFODST,
+its fault indicator calibrated on that preset.
 
 The stored defaults change only by an explicit maintainer step (``hoist-twin tune --output
 twin/gains/tuned_gains.json`` in a source checkout, reviewed and committed); ``tune`` never
@@ -59,10 +60,25 @@ def stored_gains(name: str) -> Any | None:
     return registry.get(name).gains_from_dict(entry["gains"]) if entry else None
 
 
+def stored_preset_entry(name: str, preset: str) -> dict[str, Any] | None:
+    """The stored entry of ``name`` on ``preset`` (its scale, AFODST's indicator), or None."""
+    return _stored().get("presets", {}).get(preset, {}).get(name)
+
+
 def stored_scale(name: str, preset: str) -> float | None:
     """The stored tension-loop scale of ``name`` on ``preset``, or None."""
-    entry = _stored().get("presets", {}).get(preset, {}).get(name)
-    return float(entry["scale"]) if entry else None
+    entry = stored_preset_entry(name, preset)
+    return float(entry["scale"]) if entry and "scale" in entry else None
+
+
+def stored_indicator(preset: str) -> tuple[float, float] | None:
+    """AFODST's fault indicator calibrated on ``preset`` (dead band rad/s^2, allocation
+    'medium' level rad/s), or None: ``hoist-twin tune --preset NAME --controller afodst
+    --indicator-only`` (twin.gains.tuning.calibrate_preset_indicator)."""
+    entry = stored_preset_entry("afodst", preset)
+    if not entry or "indicator_deadband" not in entry:
+        return None
+    return float(entry["indicator_deadband"]), float(entry["indicator_ref"])
 
 
 def read_gains_file(path: str | os.PathLike, field: str = "--gains") -> dict[str, Any]:
@@ -109,7 +125,9 @@ def write_gains_file(path: str | os.PathLike, entries: dict[str, dict],
     data.update(header or {})
     data["controllers"] = {**data.get("controllers", {}), **entries}
     for preset, table in (presets or {}).items():
-        data.setdefault("presets", {}).setdefault(preset, {}).update(table)
+        stored = data.setdefault("presets", {}).setdefault(preset, {})
+        for name, entry in table.items():        # merged: a scale keeps its calibration
+            stored[name] = {**stored.get(name, {}), **entry}
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")

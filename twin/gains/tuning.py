@@ -46,6 +46,7 @@ from scipy.stats import qmc
 from controllers import AfodstGains, registry
 from controllers.lmi import observer_matrix, solve_observer_lmi
 from twin.errors import SimulationDiverged
+from twin.gains.factory import default_gains, with_indicator
 from twin.gains.scaling import plant_scale, scaled, with_point
 from twin.gains.store import stored_gains, write_gains_file
 from twin.plant.faults import Fault
@@ -339,16 +340,47 @@ def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
             "duration_s": hoist_cycle_s(p)}
 
 
-def _entries(results: dict[str, dict], command: str) -> dict[str, dict]:
+def friction_bound(p: PlantParams) -> float:
+    """The largest observer residual a healthy EMA produces from its drivetrain friction,
+    F_c / J_hs (rad/s^2; controllers/observer.py): an independent check of the calibrated
+    dead band."""
+    return p.drivetrain_friction_n_m / p.motor_inertia_kg_m2
+
+
+def calibrate_preset_indicator(preset: str, scale: float | None = None,
+                               duration_s: float | None = None) -> dict[str, Any]:
+    """AFODST's fault indicator calibrated on ``preset`` the way the lab's is
+    (:func:`calibrated_indicator`: the INDICATOR_QUANTILE of the healthy |f_hat_2| after the
+    first 2 s, and MEDIUM_FAULT_FRACTION of it held for the indicator time), on the preset's
+    own no-fault hoisting cycle (:func:`hoist_cycle_s`, tuning seed) with the stored gains at
+    tension-loop ``scale`` (default: the stored scale). The calibration run holds the
+    allocation at 0.5 (dead band disabled), so it uses no fault information and does not
+    depend on an earlier calibration; with mu = 0.5 and eta_hat = 1 every compensation rule
+    weights -f_hat fully."""
+    p = PRESETS[preset]
+    g = (default_gains("afodst", p) if scale is None else
+         scaled("afodst", stored_gains("afodst") or base_gains("afodst"), scale))
+    held = with_indicator(g, math.inf, g.indicator_ref)
+    duration = hoist_cycle_s(p) if duration_s is None else duration_s
+    cal = calibrated_indicator(held, p, duration)
+    return {"indicator_deadband": cal.observer.indicator_deadband,
+            "indicator_ref": cal.indicator_ref, "friction_bound": friction_bound(p),
+            "indicator_duration_s": duration, "indicator_quantile": INDICATOR_QUANTILE}
+
+
+def _entries(results: dict[str, dict], command: str,
+             command_key: str = "command") -> dict[str, dict]:
     """Per controller: its result, JSON-safe (a failed objective is null), and the command."""
-    return {name: {**{k: json_value(v) for k, v in res.items()}, "command": command}
+    return {name: {**{k: json_value(v) for k, v in res.items()}, command_key: command}
             for name, res in results.items()}
 
 
 def save_preset_scale(preset: str, results: dict[str, dict], command: str,
-                      path: str | Path) -> None:
-    """Store tension-loop scale factors for ``preset`` in the gains file ``path``."""
-    write_gains_file(path, {}, presets={preset: _entries(results, command)})
+                      path: str | Path, command_key: str = "command") -> None:
+    """Store tension-loop scale factors (and AFODST's calibrated indicator) for ``preset`` in
+    the gains file ``path``, merged into the entries there, with the ``command`` under
+    ``command_key`` (``indicator_command`` for an indicator-only calibration)."""
+    write_gains_file(path, {}, presets={preset: _entries(results, command, command_key)})
 
 
 def save(results: dict[str, dict], command: str, path: str | Path) -> None:

@@ -169,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "%(default)s in the working directory)")
     tu.add_argument("--preset", choices=("lab", "deep-shaft"), default="lab",
                     help="lab: tune the gains; other: tune the scale of the lab gains")
+    tu.add_argument("--indicator-only", action="store_true",
+                    help="with --preset other than lab: only calibrate AFODST's fault "
+                         "indicator on the preset's no-fault cycle, at the stored scale")
     tu.add_argument("--method", choices=("sobol", "de"), default="sobol",
                     help="sobol search (the stored defaults) or differential evolution")
     tu.add_argument("--robust", action="store_true",
@@ -501,25 +504,42 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if budget < 1:
         raise BadInput("--budget", f"must be >= 1 (got {budget})")
     human, note = _human(args), _stderr(args)
+    if args.indicator_only and args.preset == "lab":
+        raise BadInput("--indicator-only", "needs --preset other than lab (the lab's "
+                                           "indicator is calibrated with its gains)")
     if args.preset != "lab":
         for flag, given in (("--robust", args.robust), ("--scenarios", args.scenarios),
                             ("--objective", args.objective != "rms")):
             if given:
                 raise BadInput(flag, f"applies to lab tuning; --preset {args.preset} tunes the "
                                      "scale of the lab gains on the no-fault cycle")
+        if args.indicator_only and args.controller not in ("afodst", "all"):
+            raise BadInput("--indicator-only", "calibrates AFODST's fault indicator: use "
+                                               "--controller afodst")
         scales = {}
-        for name in names:
-            with _bar(args, total=budget + 1, desc=f"scale {name}") as bar:
-                res = tuning.tune_preset_scale(name, args.preset, budget,
-                                               progress=lambda i, n, b=bar: b.update(i - b.n))
+        for name in ("afodst",) if args.indicator_only else names:
+            res = {}
+            if not args.indicator_only:
+                with _bar(args, total=budget + 1, desc=f"scale {name}") as bar:
+                    res = tuning.tune_preset_scale(
+                        name, args.preset, budget, progress=lambda i, n, b=bar: b.update(i - b.n))
+                human(f"{name}: scale {res['scale']:.4g} (frequency rule "
+                      f"{res['frequency_ratio_scale']:.4g}), rms {res['objective_rms_n']:.4g} "
+                      f"N over a {res['duration_s']:.0f} s cycle")
+            if name == "afodst":
+                res.update(tuning.calibrate_preset_indicator(args.preset,
+                                                             scale=res.get("scale")))
+                human(f"afodst: fault indicator dead band {res['indicator_deadband']:.4g} "
+                      f"rad/s^2 (friction bound F_c/J_hs {res['friction_bound']:.4g}), "
+                      f"medium level {res['indicator_ref']:.4g} rad/s")
             scales[name] = res
-            human(f"{name}: scale {res['scale']:.4g} (frequency rule "
-                  f"{res['frequency_ratio_scale']:.4g}), rms {res['objective_rms_n']:.4g} N "
-                  f"over a {res['duration_s']:.0f} s cycle")
         if not args.dry_run:
-            tuning.save_preset_scale(args.preset, scales, f"hoist-twin tune --preset "
-                                     f"{args.preset} --controller {args.controller} "
-                                     f"--budget {budget}", output)
+            command = (f"hoist-twin tune --preset {args.preset} --controller afodst "
+                       "--indicator-only" if args.indicator_only else
+                       f"hoist-twin tune --preset {args.preset} --controller "
+                       f"{args.controller} --budget {budget}")
+            tuning.save_preset_scale(args.preset, scales, command, output,
+                                     "indicator_command" if args.indicator_only else "command")
             note(f"wrote {output}")
         if args.json:
             outputs.write_json({"preset": args.preset, "scales": _plain(scales)}, args.json)
