@@ -5,7 +5,6 @@ barrier Lyapunov function (eqs. 28-44). See observer.py, allocation.py, dsc.py."
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,12 +88,17 @@ class AfodstControl:
         torque efficiency (produced over commanded torque). The observer's model is
         z2' = b1 u - b3 F - b2 z2 + f, so an efficiency loss shows as f = -z_mulf b1 u and
         eta = 1 + f / (b1 u). eta_hat is its least-squares fit over a forgetting time:
-        1 + <f_x u> / (<b1 u^2> + band^2 / b1), with f_x the residual beyond the friction dead
-        band (a residual inside the friction bound F_c/J_hs is no evidence, observer.py) and
+        1 + <f_x u> / (<b1 u^2> + band^2 / b1), with f_x the residual where it exceeds the
+        friction dead band and 0 where it does not (a residual inside the friction bound
+        F_c/J_hs is no evidence, observer.py; subtracting the band instead biased a dead
+        EMA's estimate to 0.2-0.3 and cost the campaign's dead-EMA case 5.3 % against 2.5 %), and
         the regulariser band^2 / b1 = b1 i_c^2, i_c = band / b1 the current that makes the
         friction torque: while the current stays below it eta_hat stays near 1. A weakened
         EMA that must still hold its load keeps its full compensation (deep shaft); a dead
-        one, whose eta_hat falls to ~0, is not compensated (lab condition 4).
+        one is compensated less (lab condition 4; measured in docs/deep_shaft.md). The estimate
+        needs the calibrated dead band: without it (``indicator_deadband`` 0, the hand
+        design before calibration) a healthy EMA in stick reads as faulty (observer.py), and
+        the rule falls back to "share".
 
         "share": weight min(1, 2 share) by the allocation share: full while mu = 0.5, fading
         on an EMA the allocation has written off. Measured cost: where an EMA must hold a load
@@ -103,18 +107,17 @@ class AfodstControl:
         g = self.g
         if g.compensation == "full":
             return 1.0, 1.0
-        if g.compensation == "share":
-            return min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
         obs, b1 = self.observer, self.dsc.b1
         band = obs.g.indicator_deadband
+        if g.compensation == "share" or not band > 0:
+            return min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
         u_prev = self._u_prev or current.tolist()   # the current held over the last sample
         a = self.m.sample_period_s / g.efficiency_time_s
         floor = band * band / b1
         weights = []
         for i in range(2):
             f = obs.fault[i][1]
-            excess = abs(f) - band
-            fx = math.copysign(excess, f) if excess > 0 else 0.0
+            fx = f if abs(f) > band else 0.0
             u = u_prev[i]
             self._eta_num[i] += a * (fx * u - self._eta_num[i])
             self._eta_den[i] += a * (b1 * u * u - self._eta_den[i])

@@ -160,10 +160,14 @@ def test_share_and_full_compensation_differ_only_when_the_allocation_moves():
                                                         [0.1]]) for _ in range(50)]
     weighted = AfodstControl(MODEL, dc.replace(AfodstGains(), compensation="share"))
     full = AfodstControl(MODEL, dc.replace(AfodstGains(), compensation="full"))
-    out = [(weighted.step(0.0, y).copy(), full.step(0.0, y).copy(), weighted.mu) for y in ys]
-    same = [np.array_equal(a, b) for a, b, mu in out if mu == 0.5]
-    moved = [not np.array_equal(a, b) for a, b, mu in out if abs(mu - 0.5) > 0.05]
+    # the hand design has no dead band yet: its efficiency rule is the share rule
+    uncalibrated = AfodstControl(MODEL, AfodstGains())
+    out = [(weighted.step(0.0, y).copy(), full.step(0.0, y).copy(), weighted.mu,
+            uncalibrated.step(0.0, y).copy()) for y in ys]
+    same = [np.array_equal(a, b) for a, b, mu, _ in out if mu == 0.5]
+    moved = [not np.array_equal(a, b) for a, b, mu, _ in out if abs(mu - 0.5) > 0.05]
     assert all(same) and moved and all(moved)
+    assert all(np.array_equal(a, c) for a, _, _, c in out)
 
 
 def test_former_compensation_flag_of_gains_files_maps_to_the_rule():
@@ -179,22 +183,22 @@ def test_former_compensation_flag_of_gains_files_maps_to_the_rule():
 def test_efficiency_estimate_recovers_the_torque_efficiency_from_the_residual(loss, eta):
     """An efficiency loss z_mulf shows in the observer as f = -z_mulf b1 u (observer.py);
     the regression must return eta = 1 - z_mulf and weight -f_hat fully above the floor,
-    not at all for a dead EMA. Dead band 0 here, so the estimate is exact; a residual inside
-    the dead band (a healthy EMA's friction) must read as eta = 1."""
+    not at all for a dead EMA. A negligible dead band here, so the estimate is exact; a
+    residual inside the dead band (a healthy EMA's friction) must read as eta = 1."""
     import dataclasses as dc
 
     from controllers import AfodstGains
 
     g = AfodstGains(compensation="efficiency", efficiency_time_s=0.05, efficiency_floor=0.3)
     c = AfodstControl(MODEL, dc.replace(g, observer=dc.replace(g.observer,
-                                                               indicator_deadband=0.0)))
+                                                               indicator_deadband=1e-6)))
     b1 = MODEL.torque_constant_n_m_a / MODEL.motor_inertia_kg_m2
     u = np.array([0.4, -0.7])
     for _ in range(2000):                       # 40 forgetting times
         c.observer.fault = [[0.0, -loss * b1 * u[0]], [0.0, -loss * b1 * u[1]]]
         w = c._compensation_weights(u)
-    assert c.eta_hat == pytest.approx([eta, eta], abs=1e-9)
-    assert w == pytest.approx((min(1.0, eta / 0.3),) * 2)
+    assert c.eta_hat == pytest.approx([eta, eta], abs=1e-6)
+    assert w == pytest.approx((min(1.0, eta / 0.3),) * 2, abs=1e-6)
     banded = AfodstControl(MODEL, dc.replace(g, observer=dc.replace(g.observer,
                                                                     indicator_deadband=2500.0)))
     for _ in range(500):
