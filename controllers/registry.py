@@ -36,6 +36,10 @@ class ControllerSpec:
     path -> exponent of the time scale s when the tension loop is mapped to another plant as
     s C(j omega / s) (proportional gains and rates x s, integral gains x s^2, the loop's own
     time constants x 1/s); the speed loops are designed from J_hs and K_t and stay.
+    ``force_gains``: gain paths in newtons (boundary layers, references) that map with the
+    plant's force scale, the ratio of the conveyance weights that the load cells carry: the
+    10 % band is relative to that weight, so a boundary layer of 0.5 N on the lab would be a
+    relay on a plant whose tension differences are kilonewtons.
     ``tuned``: whether stored tuned gains exist for it (``none`` has no gains)."""
 
     name: str
@@ -43,6 +47,7 @@ class ControllerSpec:
     gains_type: type | None = None
     search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     tension_loop_powers: Mapping[str, int] = field(default_factory=dict)
+    force_gains: tuple[str, ...] = ()
     summary: str = ""
 
     @property
@@ -83,18 +88,23 @@ register(ControllerSpec(
     search_space={"kp_tension": (0.5, 50.0), "ki_tension": (2.0, 500.0),
                   "kd_tension": (1e-4, 0.2), "speed_bandwidth_hz": (10.0, 150.0)},
     tension_loop_powers={"kp_tension": 1, "ki_tension": 2, "derivative_filter_s": -1},
+    force_gains=("f_ref_n",),
     summary="PI(D) on dF, equal and opposite speed commands, PI speed loops"))
 register(ControllerSpec(
     "afsmc", AfsmcControl, AfsmcGains,
     search_space={"k_af": (0.5, 50.0), "surface_lambda": (1.0, 100.0),
                   "gamma": (0.1, 100.0), "speed_bandwidth_hz": (10.0, 150.0)},
     tension_loop_powers={"k_af": 1, "surface_lambda": 1, "gamma": 2, "eta": 1},
+    force_gains=("boundary_n", "f_ref_n"),
     summary="the paper's baseline: adaptive fuzzy sliding mode, PID speed loops"))
 register(ControllerSpec(
     "afodst", AfodstControl, AfodstGains,
     search_space={"dsc.sigma1": (5.0, 500.0), "dsc.sigma2": (50.0, 2000.0),
                   "dsc.filter_time_s": (5e-4, 2e-2), "dsc.chi_a": (1.0, 500.0)},
     tension_loop_powers={"dsc.sigma1": 1, "dsc.eta1": 1, "dsc.varpi1": 1, "dsc.rho1": 1},
+    # e1_scale_n and eta1 are in newtons too but are not force-scaled: AFODST's deep-shaft
+    # results were measured without it (docs/deep_shaft.md)
+    force_gains=("dsc.f_ref_n",),
     summary="the paper's scheme: fault observer, fuzzy allocation, dynamic surface control"))
 
 

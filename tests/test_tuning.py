@@ -10,7 +10,7 @@ import pytest
 from controllers import registry
 from twin import make_controller, simulate
 from twin.gains import store, tuning
-from twin.gains.scaling import scaled, with_point
+from twin.gains.scaling import get_path, scaled, with_point
 from twin.io.cli import main
 
 
@@ -170,3 +170,28 @@ def test_preset_entries_merge_so_a_scale_keeps_its_indicator_calibration(tmp_pat
     entry = json.loads(path.read_text())["presets"]["deep-shaft"]["afodst"]
     assert entry == {"scale": 0.003, "command": "scale cmd", "indicator_deadband": 44.0,
                      "indicator_ref": 2.2, "indicator_command": "ind cmd"}
+
+
+def test_force_gains_map_with_the_conveyance_weight_and_time_gains_with_the_scale():
+    """A boundary layer in newtons must grow with the tensions it divides: the lab's 0.5 N on
+    the deep shaft (dF of kilonewtons) made AFSMC's switching term a relay that excited the
+    rope modes (docs/deep_shaft.md)."""
+    from twin.gains.scaling import force_scale
+    from twin.plant.params import PRESETS
+
+    deep, lab = PRESETS["deep-shaft"], PRESETS["lab"]
+    assert force_scale(lab) == 1.0
+    assert force_scale(deep) == pytest.approx(25000.0 / 3.62)
+    stored = store.stored_gains("afsmc")
+    g = make_controller("afsmc", deep).g
+    factor = store.stored_scale("afsmc", "deep-shaft")
+    assert g.boundary_n == pytest.approx(stored.boundary_n * force_scale(deep))
+    assert g.k_af == pytest.approx(stored.k_af * factor)
+    assert g.gamma == pytest.approx(stored.gamma * factor**2)
+    assert g.speed_bandwidth_hz == stored.speed_bandwidth_hz       # speed loops stay
+    assert make_controller("afsmc", lab).g == stored
+    for name in registry.tuned_names():              # every listed path is a force, doubled
+        base = store.stored_gains(name)
+        doubled = scaled(name, base, 1.0, 2.0)
+        for path in registry.get(name).force_gains:
+            assert get_path(doubled, path) == 2.0 * get_path(base, path)

@@ -4,7 +4,8 @@ A deep-shaft rollout costs ~100x a lab one, so the lab gains are scaled rather t
 the tension loop's transfer function maps as s C_lab(j omega / s) (its output is a speed
 command, a rate), with s the lowest natural frequency (drum held, brakes on) relative to the
 lab rig's, or a stored factor found by ``hoist-twin tune --preset NAME``. The exponent of s
-per gain is the registry's ``tension_loop_powers``.
+per gain is the registry's ``tension_loop_powers``; gains in newtons (``force_gains``) map
+with the ratio of the conveyance weights.
 """
 
 from __future__ import annotations
@@ -39,11 +40,22 @@ def with_point(gains: Any, point: dict[str, float]) -> Any:
     return gains
 
 
-def scaled(name: str, gains: Any, factor: float) -> Any:
-    """``gains`` with the tension-loop rates scaled for a plant ``factor`` times faster."""
-    for path, power in registry.get(name).tension_loop_powers.items():
+def scaled(name: str, gains: Any, factor: float, force: float = 1.0) -> Any:
+    """``gains`` with the tension-loop rates scaled for a plant ``factor`` times faster and
+    the registry's ``force_gains`` (newtons) by ``force`` (:func:`force_scale`)."""
+    spec = registry.get(name)
+    for path, power in spec.tension_loop_powers.items():
         gains = set_path(gains, path, get_path(gains, path) * factor**power)
+    for path in spec.force_gains:
+        gains = set_path(gains, path, get_path(gains, path) * force)
     return gains
+
+
+def force_scale(p: PlantParams) -> float:
+    """The conveyance weight of ``p`` over the lab rig's (the load cells carry half of it
+    each at rest, so this is also the ratio of the static tensions): 25 000 / 3.62 = 6906
+    for the deep shaft."""
+    return p.skip_mass_kg / PRESETS["lab"].skip_mass_kg
 
 
 @lru_cache(maxsize=16)

@@ -47,7 +47,7 @@ from controllers import AfodstGains, registry
 from controllers.lmi import observer_matrix, solve_observer_lmi
 from twin.errors import SimulationDiverged
 from twin.gains.factory import default_gains, with_indicator
-from twin.gains.scaling import plant_scale, scaled, with_point
+from twin.gains.scaling import force_scale, plant_scale, scaled, with_point
 from twin.gains.store import stored_gains, write_gains_file
 from twin.plant.faults import Fault
 from twin.plant.params import PRESETS, PlantParams, design_model
@@ -310,8 +310,8 @@ def _evaluate_scale(args: tuple[str, Any, float, str]) -> float:
     name, gains, factor, preset = args
     p = PRESETS[preset]
     try:
-        r = run(p, build(name, p, scaled(name, gains, factor)), [], hoist_cycle_s(p),
-                TUNING_SEED)
+        r = run(p, build(name, p, scaled(name, gains, factor, force_scale(p))), [],
+                hoist_cycle_s(p), TUNING_SEED)
     except (SimulationDiverged, ValueError, FloatingPointError):
         return math.inf
     m = r.metrics()
@@ -334,7 +334,7 @@ def tune_preset_scale(name: str, preset: str, budget: int = PRESET_BUDGET,
     scores = _score_all(_evaluate_scale, [(name, gains, f, preset) for f in factors],
                         executor, progress)
     best = int(np.argmin(scores))
-    return {"scale": factors[best], "frequency_ratio_scale": s0,
+    return {"scale": factors[best], "frequency_ratio_scale": s0, "force_scale": force_scale(p),
             "objective_rms_n": scores[best], "start_objective_rms_n": scores[0],
             "budget": budget, "finite": int(np.isfinite(scores[1:]).sum()),
             "duration_s": hoist_cycle_s(p)}
@@ -359,7 +359,8 @@ def calibrate_preset_indicator(preset: str, scale: float | None = None,
     weights -f_hat fully."""
     p = PRESETS[preset]
     g = (default_gains("afodst", p) if scale is None else
-         scaled("afodst", stored_gains("afodst") or base_gains("afodst"), scale))
+         scaled("afodst", stored_gains("afodst") or base_gains("afodst"), scale,
+                force_scale(p)))
     held = with_indicator(g, math.inf, g.indicator_ref)
     duration = hoist_cycle_s(p) if duration_s is None else duration_s
     cal = calibrated_indicator(held, p, duration)
