@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from twin import make_controller, simulate  # noqa: E402
-from twin.gains.tuning import preset_scale  # noqa: E402
+from twin.gains.store import stored_scale  # noqa: E402
 from twin.io.scenario import load  # noqa: E402
 
 
@@ -27,7 +27,7 @@ def main(out: str = "docs/deep_shaft/cycle.png") -> None:
         t, tn = r.time_s, r.tension_n
         d_f = tn[:, 0] - tn[:, 1]
         label = f"{name}: max {m['max_ratio']:.2%}"
-        scale = "-" if name == "none" else f"{preset_scale(name, sc.preset, p):.4f}"
+        scale = "-" if name == "none" else f"{stored_scale(name, sc.preset):.4f}"
         print(f"| {name} | {scale} | {m['max_abs_n']:,.0f} | {m['rms_n']:,.0f} | "
               f"{m['max_ratio']:.2%} | {'yes' if m['within_regulation'] else 'no'} | "
               f"{r.wall_s:.1f} s |".replace(",", " "))
