@@ -60,3 +60,17 @@ def test_mu_moves_toward_the_healthy_ema_and_eta_hat_finds_the_loss(deep_runs):
     assert np.all(eta[settled, 0] > 0.99)          # the healthy EMA reads healthy
     assert 0.3 < np.median(eta[settled, 1]) < 0.55  # true efficiency 0.4
     assert r.metrics()["within_regulation"]
+
+
+def test_preset_calibration_holds_the_allocation_and_lands_near_the_friction_bound():
+    """The calibration procedure itself, on a short stretch of the cycle (the stored value
+    comes from the whole 98 s cycle): a band of the friction bound's order, the medium level
+    derived from it, and no dependence on a band stored before (the run holds mu at 0.5)."""
+    from twin.gains.tuning import calibrate_preset_indicator
+
+    res = calibrate_preset_indicator("deep-shaft", duration_s=4.0)
+    assert res["friction_bound"] == pytest.approx(40.0)
+    assert 1.0 <= res["indicator_deadband"] / res["friction_bound"] < 1.25
+    tau = make_controller("afodst", DEEP).g.observer.indicator_time_s
+    assert res["indicator_ref"] == pytest.approx(MEDIUM_FAULT_FRACTION * tau
+                                                 * res["indicator_deadband"])
