@@ -295,9 +295,10 @@ def test_afodst_closed_loop_with_friction_agrees_with_ode():
     """Issue 4's criterion: AFODST with its stored gains on condition 2, lab preset as it is
     (drivetrain friction on), the MuJoCo twin at its default step against the ODE plant: the
     mean rms over seeds 0-7 within 3 % (issue 4 asked for 10 %). Measured with the
-    tension-only rope elements: ODE / MJCF over these seeds 1.004 at the default 0.1 ms
-    (1.008 at 0.2 ms, 1.000 at 0.05 ms; before them 1.064, 1.112, 1.035:
-    docs/validation.md). ~12 s per ODE run: the 16 runs go to two worker processes."""
+    tension-only rope elements: ODE / MJCF over these seeds 1.003 at the default 0.1 ms
+    (with the share-weighted compensation before issue 13: 1.004, and 1.008 at 0.2 ms, 1.000
+    at 0.05 ms; before the tension-only ropes 1.064, 1.112, 1.035: docs/validation.md).
+    ~12 s per ODE run: the 16 runs go to two worker processes."""
     jobs = [(plant, s) for plant in ("mujoco", "ode") for s in range(8)]
     with ProcessPoolExecutor(2) as ex:
         rms = np.array(list(ex.map(_afodst_condition_2_rms, jobs)))
