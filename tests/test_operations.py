@@ -3,6 +3,7 @@ winding, the guide law, the adaptive step and the rope-safety metrics, each agai
 independent number or the other plant."""
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -335,3 +336,13 @@ def test_rope_law_helpers_agree():
     np.testing.assert_allclose(rope.ea(p, np.array([0, 1])), [rope.ea(p, 0), rope.ea(p, 1)])
     assert rope.stretch_mass(p, 12.0) == pytest.approx(7.5 * 12.0 / 6)   # mixed: rho l / 6
     assert rope.tension(10.0, 1.0, np.array([-1.0, 1.0]), 0.0).tolist() == [0.0, 10.0]
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "scenarios")
+                                        .glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_passes_the_run_gate(path):
+    """Each scenario in scenarios/ is accepted as it ships, resource bounds included (the
+    gate every run passes), e.g. a full cycle whose [profile] lowers from a short rope while
+    the preset's trapezoid would not fit it."""
+    sc = twin.Scenario.load(path)
+    sc.validate(resources=True)

@@ -412,9 +412,8 @@ def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
                                               f"steps per control period (at most "
                                               f"{MAX_STEPS_PER_SAMPLE}: >= "
                                               f"{p.control_period_s / MAX_STEPS_PER_SAMPLE:g} s)")
-    if p.hoist_distance_m >= p.vertical_rope_length_m:
-        raise BadInput(f"{prefix}hoist_distance_m", "must be shorter than "
-                                                    "vertical_rope_length_m")
+    # hoist_distance_m against the rope length is a property of a run's trip, not of the
+    # parameter set (a [profile] replaces the trapezoid): twin.plant.profile.check_operations
     share = 0.5 + abs(p.load_offset_m) / p.rope_spacing_m
     top = p.gravity_m_s2 * (share * p.skip_mass_kg + p.attachment_mass_kg +
                             p.rope_linear_density_kg_m * p.vertical_rope_length_m)

@@ -405,7 +405,7 @@ Event = Estop | LoadChange
 
 
 def check_operations(p: PlantParams, profile: Profile | None, events: tuple[Event, ...],
-                     duration: float | None = None) -> None:
+                     duration: float | None = None, prefix: str = "plant_overrides.") -> None:
     """The profile (None: the parameter set's trapezoid) and events against the parameter set
     and the run (BadInput naming the field): the skip stays below the sheave, the payload
     never drops below zero skip mass."""
@@ -423,7 +423,7 @@ def check_operations(p: PlantParams, profile: Profile | None, events: tuple[Even
     if shortest <= 0:
         key = "profile.distance_m" if profile.kind != "table" else "profile.position_m"
         if own:
-            key = "plant_overrides.hoist_distance_m"
+            key = f"{prefix}hoist_distance_m"
         raise BadInput(key, f"the trip winds {high:g} m: the skip would pass the sheave "
                             f"(vertical rope {p.vertical_rope_length_m:g} m)")
     loads = sorted((e for e in events if isinstance(e, LoadChange)), key=lambda e: e.stop)

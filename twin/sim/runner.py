@@ -198,7 +198,8 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
         raise BadInput("events", f"must be a list of twin.Estop or twin.LoadChange (got "
                                  f"{type(events).__name__})")
     ok_duration = isinstance(duration_s, numbers.Real) and not isinstance(duration_s, bool)
-    check_operations(p, profile, tuple(events), duration_s if ok_duration else None)
+    check_operations(p, profile, tuple(events), duration_s if ok_duration else None,
+                     fields.params)
     if not isinstance(plant, str) or plant not in PLANTS:
         raise BadInput(fields.plant, f"must be one of {', '.join(PLANTS)} (got {plant!r})")
     if isinstance(duration_s, bool | np.bool_) or not isinstance(duration_s, numbers.Real) \
