@@ -44,11 +44,13 @@ PLANTS = ("mujoco", "ode")
 MAX_PHYSICS_STEPS = 10**9
 # Peak memory of a run per control sample (records, per-sample model tables, the winding
 # noise's temporaries), from tracemalloc over 1 s and 3 s AFODST runs (the registered
-# controller with the most telemetry): MuJoCo lab 1.31 kB, deep shaft (16 segments) 2.77 kB,
-# of which the per-sample rope table is 8 (8 N + 2) B; ODE lab 18.7 kB (scipy's LSODA work
-# arrays, kept until the run ends because the loop pauses the cyclic collector). Rounded up;
-# tests/test_robust.py checks that the estimate covers the measured peak.
-BYTES_PER_SAMPLE = {"mujoco": 1500, "ode": 24000}
+# controller with the most telemetry): MuJoCo lab 1.57 kB, deep shaft (16 segments) 3.59 kB,
+# of which the per-sample rope table is 16 (8 N + 2) B; ODE lab 14.2 kB (scipy's LSODA work
+# arrays, kept until the run ends because the loop pauses the cyclic collector). Measured
+# with the operations records (issue 12) and AFODST's efficiency telemetry (issue 13); before
+# them lab 1.31 kB and deep shaft 2.77 kB. Rounded up; tests/test_robust.py checks that the
+# estimate covers the measured peak.
+BYTES_PER_SAMPLE = {"mujoco": 2000, "ode": 24000}
 BYTES_PER_TABLE_FLOAT = 16          # the per-sample rope table and its temporary
 
 
