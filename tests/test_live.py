@@ -240,7 +240,7 @@ def _listening_addresses(port: int) -> set[str]:
 def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
     port, web = _free_port(), _free_port()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "XDG_CONFIG_HOME": str(tmp_path),
-           "XDG_DATA_HOME": str(tmp_path)}
+           "XDG_DATA_HOME": str(tmp_path), "PYTHONFAULTHANDLER": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "twin", "run", "--controller", "none",
                              "--duration", "0.3", "--serve-web", "--port", str(port),
                              "--web-port", str(web)], stdout=subprocess.PIPE,
@@ -255,7 +255,14 @@ def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
         time.sleep(1.0)
     finally:
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        try:
+            _, err = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            # seen once in a full CI run, not reproduced alone or under load: SIGABRT makes
+            # faulthandler print every thread's stack, so the failure says where it hung
+            proc.send_signal(signal.SIGABRT)
+            _, err = proc.communicate(timeout=30)
+            pytest.fail("no exit within 30 s of Ctrl-C; its threads:\n" + err.decode()[-6000:])
     assert proc.returncode == 0, err
     assert f"http://127.0.0.1:{web}?url=rerun%2Bhttp" in err.decode()
     assert not viewer.listening("127.0.0.1", port)         # the server went with it

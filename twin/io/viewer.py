@@ -265,11 +265,13 @@ class Server:
     def wait_and_stop(self) -> None:
         """``serve-web``: keep the server up until Ctrl-C (or until it exits), then stop it.
         Other kinds return at once (a spawned viewer stays open by itself)."""
-        if self.target.kind == "serve-web" and self.process is not None:
-            self.note("serving the run; press Ctrl-C to stop")
-            with contextlib.suppress(KeyboardInterrupt):
-                self.process.wait()
-        self.stop()
+        try:
+            if self.target.kind == "serve-web" and self.process is not None:
+                self.note("serving the run; press Ctrl-C to stop")
+                with contextlib.suppress(KeyboardInterrupt):
+                    self.process.wait()
+        finally:                 # a Ctrl-C outside the wait (e.g. in the note) stops it too
+            self.stop()
 
     def stop(self) -> None:
         """Stop a web server started here (a spawned viewer is left open)."""
