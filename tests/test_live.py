@@ -236,6 +236,15 @@ def _listening_addresses(port: int) -> set[str]:
     return out
 
 
+def _sigint_default() -> None:
+    """In the child before exec: Ctrl-C as a terminal delivers it. Ignored signals are
+    inherited, and Python installs its KeyboardInterrupt handler only for a SIGINT that is
+    not ignored at startup; in the full suite something earlier (a library, in the pytest
+    process) leaves SIGINT ignored, and the served run then waited forever for a Ctrl-C it
+    never saw (faulthandler: the main thread in the server's wait)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads /proc/net/tcp")
 def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
     port, web = _free_port(), _free_port()
@@ -244,7 +253,7 @@ def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "twin", "run", "--controller", "none",
                              "--duration", "0.3", "--serve-web", "--port", str(port),
                              "--web-port", str(web)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env)
+                            stderr=subprocess.PIPE, env=env, preexec_fn=_sigint_default)
     try:
         deadline = time.monotonic() + 60
         while not (viewer.listening("127.0.0.1", port) and viewer.listening("127.0.0.1", web)):
@@ -258,8 +267,7 @@ def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
         try:
             _, err = proc.communicate(timeout=30)
         except subprocess.TimeoutExpired:
-            # seen once in a full CI run, not reproduced alone or under load: SIGABRT makes
-            # faulthandler print every thread's stack, so the failure says where it hung
+            # SIGABRT makes faulthandler print every thread's stack: the failure says where
             proc.send_signal(signal.SIGABRT)
             _, err = proc.communicate(timeout=30)
             pytest.fail("no exit within 30 s of Ctrl-C; its threads:\n" + err.decode()[-6000:])
