@@ -239,9 +239,13 @@ def _listening_addresses(port: int) -> set[str]:
 def _sigint_default() -> None:
     """In the child before exec: Ctrl-C as a terminal delivers it. Ignored signals are
     inherited, and Python installs its KeyboardInterrupt handler only for a SIGINT that is
-    not ignored at startup; in the full suite something earlier (a library, in the pytest
-    process) leaves SIGINT ignored, and the served run then waited forever for a Ctrl-C it
-    never saw (faulthandler: the main thread in the server's wait)."""
+    not ignored at startup. A shell without job control starts a background job (``cmd &``,
+    as the full suite was run) with SIGINT ignored, the pytest process inherits that, and the
+    served run then waited forever for a Ctrl-C it never saw (faulthandler: the main thread in
+    the server's wait). No library in the suite sets it, as far as checked: after every test
+    of the files that start processes, servers or clusters (campaign, robust, cli, api,
+    threads, tuning, live, examples, recording, gym), run in the foreground, SIGINT stayed
+    Python's default handler."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
