@@ -24,11 +24,16 @@ from twin.gains.factory import make_controller
 from twin.io import outputs, viewer
 from twin.io.scenario import Scenario
 from twin.io.scenario import load as load_scenario
+from twin.io.scenario import resolve_path as scenario_path
 from twin.plant.faults import ACTUATORS, KINDS
 from twin.plant.params import PRESETS, range_text, sources
 from twin.sim.runner import RunFields, check_run
 from twin.studies import table2
 from twin.studies.campaign import (
+    DEEP_DEFAULT_PHASES,
+    DEEP_MAGNITUDES,
+    DEEP_PHASES,
+    DEEP_WINDOW_S,
     DEFAULT_CONTROLLERS,
     DEFAULT_CSV,
     DEFAULT_DURATION_S,
@@ -36,7 +41,9 @@ from twin.studies.campaign import (
     DEFAULT_MAGNITUDES,
     DEFAULT_ONSETS,
     DEFAULT_WINDOW_S,
+    PHASES,
     CampaignSpec,
+    Operation,
     figures,
     resolve_gains,
     run_campaign,
@@ -629,13 +636,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def add_campaign_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``hoist-twin campaign`` on the CLI's subparsers."""
     ca = subparsers.add_parser(
-        "campaign", help="fault campaign: kind x side x magnitude x onset x load per controller",
-        description="One single-fault rollout per case of fault kind x side x magnitude x "
-                    "onset x load, for each controller: a table (CSV as cases finish, JSON), "
-                    "heat maps and the fraction of cases each controller keeps within the "
-                    "10 % band. Rerunning on the same CSV runs only the missing cases.")
-    ca.add_argument("--preset", choices=tuple(PRESETS), default="lab",
-                    help="parameter preset (default %(default)s)")
+        "campaign", help="fault campaign: [operation x] kind x side x magnitude x onset x load "
+                         "per controller",
+        description="One single-fault rollout per case of [operation x] fault kind x side x "
+                    "magnitude x onset x load, for each controller: a table (CSV as cases "
+                    "finish, JSON), heat maps and the fraction of cases each controller keeps "
+                    "within the 10 % band. Rerunning on the same CSV runs only the missing "
+                    "cases. --preset deep-shaft runs the deep shaft's operations (docs/"
+                    "campaign.md#deep-shaft-campaign).")
+    ca.add_argument("--preset", choices=tuple(PRESETS), default=None,
+                    help="parameter preset (default lab, or the operations'); deep-shaft "
+                         "selects the deep-shaft campaign's defaults")
+    ca.add_argument("--operations", metavar="LIST",
+                    help="comma-separated fault-free scenarios (built-in names or .toml "
+                         "files) to inject the faults into, or 'none' (the preset's "
+                         "hoisting profile for --duration, the lab campaign); default none "
+                         "on lab, " + ",".join(DEEP_DEFAULT_PHASES) + " on deep-shaft")
+    ca.add_argument("--phases", metavar="LIST",
+                    help=f"with built-in operations: the phases to put a fault onset in "
+                         f"({', '.join(PHASES)}, or all; each operation takes those it has); "
+                         "default " + "; ".join(f"{op} {','.join(ph)}" for op, ph in
+                                                DEEP_DEFAULT_PHASES.items()))
     ca.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="LIST",
                     help=f"comma-separated, of {', '.join(registry.names())} or "
                          "package.module:ClassName (default %(default)s)")
@@ -643,20 +664,26 @@ def add_campaign_parser(subparsers: Any) -> argparse.ArgumentParser:
                     help="fault kinds (default %(default)s)")
     ca.add_argument("--sides", default=",".join(ACTUATORS), metavar="LIST",
                     help="faulty EMA (default %(default)s)")
+    def mags(table: dict[str, tuple[float, ...]]) -> str:
+        return "; ".join(f"{k}={','.join(f'{m:g}' for m in v)}" for k, v in table.items()
+                         if k != "stuck")
     ca.add_argument("--magnitudes", action="append", metavar="[KIND=]LIST",
                     help="magnitudes of one kind (KIND=v1,v2; repeatable) or, without KIND, "
-                         "of every kind but stuck; default " + "; ".join(
-                             f"{k}={','.join(f'{m:g}' for m in v)}"
-                             for k, v in DEFAULT_MAGNITUDES.items() if k != "stuck"))
-    ca.add_argument("--onsets", default=",".join(f"{t:g}" for t in DEFAULT_ONSETS),
-                    metavar="LIST", help="fault start times, s (default %(default)s)")
+                         f"of every kind but stuck; default {mags(DEFAULT_MAGNITUDES)} (lab), "
+                         f"{mags(DEEP_MAGNITUDES)} (deep-shaft)")
+    ca.add_argument("--onsets", metavar="LIST",
+                    help="fault start times, s (default " +
+                         ",".join(f"{t:g}" for t in DEFAULT_ONSETS) + "; with operations, "
+                         "each operation's --phases); with operations, for every one")
     ca.add_argument("--loads", default=",".join(f"{w:g}" for w in DEFAULT_LOADS),
                     metavar="LIST", help="conveyance load as factors of the preset's "
                                          "skip_mass_kg (default %(default)s)")
-    ca.add_argument("--window", type=float, default=DEFAULT_WINDOW_S, metavar="S",
-                    help="fault window length, s (default %(default)s)")
-    ca.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, metavar="S",
-                    help="run length, s (default %(default)s)")
+    ca.add_argument("--window", type=float, metavar="S",
+                    help=f"fault window length, s (default {DEFAULT_WINDOW_S:g}; "
+                         f"{DEEP_WINDOW_S:g} with operations)")
+    ca.add_argument("--duration", type=float, metavar="S",
+                    help=f"run length, s (default {DEFAULT_DURATION_S:g}); operations run "
+                         "for their own")
     ca.add_argument("--seed", type=int, default=0, metavar="N",
                     help="campaign seed; each case's seed derives from it and the case")
     ca.add_argument("--gains", metavar="FILE.json",
@@ -691,8 +718,10 @@ def _numbers(flag: str, text: str) -> tuple[float, ...]:
         raise BadInput(flag, f"expected comma-separated numbers (got {text!r})") from None
 
 
-def _magnitudes(given: list[str] | None, kinds: tuple[str, ...]) -> dict[str, tuple[float, ...]]:
-    mags = dict(DEFAULT_MAGNITUDES)
+def _magnitudes(given: list[str] | None, kinds: tuple[str, ...],
+                defaults: dict[str, tuple[float, ...]] = DEFAULT_MAGNITUDES
+                ) -> dict[str, tuple[float, ...]]:
+    mags = dict(defaults)
     for item in given or ():
         kind, sep, values = item.rpartition("=")
         if not sep:
@@ -711,13 +740,88 @@ def _magnitudes(given: list[str] | None, kinds: tuple[str, ...]) -> dict[str, tu
     return mags
 
 
+def _operation(text: str, preset: str | None) -> tuple[Operation, Scenario]:
+    """A fault-free scenario (a built-in name or a file) as a campaign operation named by its
+    file's stem (its onsets are set by :func:`_operations`)."""
+    try:
+        path = scenario_path(text)
+        sc = load_scenario(path)
+        sc.validate()
+    except BadInput as e:
+        raise BadInput("--operations", f"{text}: {e}") from None
+    if sc.faults or sc.condition is not None:
+        raise BadInput("--operations", f"{text} has faults (an operation is a scenario "
+                                       "without faults or condition: the campaign adds them)")
+    if preset is not None and sc.preset != preset:
+        raise BadInput("--operations", f"{text} is on the {sc.preset} preset, not {preset}")
+    p = sc.params()
+    return Operation(path.stem, p, sc.duration, (), sc.profile_obj(p), sc.events,
+                     sc.plant), sc
+
+
+def _operations(args: argparse.Namespace) -> tuple[Operation, ...]:
+    """The operations of ``--operations`` (default: the deep-shaft ones on that preset, none
+    on the lab), each with its onsets: ``--onsets`` if given, else its ``--phases``."""
+    text = args.operations
+    if text is None:
+        text = ",".join(DEEP_DEFAULT_PHASES) if args.preset == "deep-shaft" else "none"
+    if text.strip() == "none":
+        if args.phases is not None:
+            raise BadInput("--phases", "applies to operations only (--operations is none)")
+        return ()
+    if args.duration is not None:
+        raise BadInput("--duration", "operations run for their own duration (their scenario's "
+                                     "'duration'); give --duration with --operations none")
+    names = _names("--operations", text)
+    if len(set(names)) != len(names):
+        raise BadInput("--operations", f"lists an operation twice ({text})")
+    phases = None if args.phases is None else _names("--phases", args.phases)
+    if phases == ("all",):
+        phases = PHASES
+    for ph in phases or ():
+        if ph not in PHASES:
+            raise BadInput("--phases", f"{ph!r} is not one of {', '.join(PHASES)} or all")
+    ops = []
+    preset = args.preset
+    for name in names:
+        op, sc = _operation(name, preset)
+        preset = sc.preset
+        if args.onsets is not None:
+            onsets = _numbers("--onsets", args.onsets)
+        elif op.name in DEEP_PHASES:
+            table = DEEP_PHASES[op.name]
+            wanted = phases or DEEP_DEFAULT_PHASES.get(op.name, tuple(table))
+            onsets = tuple(table[ph] for ph in wanted if ph in table)
+            if not onsets:
+                raise BadInput("--phases", f"{op.name} has none of {', '.join(wanted)} (it "
+                                           f"has {', '.join(table)})")
+        else:
+            raise BadInput("--onsets", f"operation {op.name} has no built-in phases: give "
+                                       "--onsets")
+        ops.append(op.with_onsets(onsets))
+    if ops and len({op.name for op in ops}) != len(ops):
+        raise BadInput("--operations", "two operations have the same file name")
+    return tuple(ops)
+
+
 def spec_from_args(args: argparse.Namespace) -> CampaignSpec:
     kinds = _names("--kinds", args.kinds)
+    operations = _operations(args)
+    preset = args.preset or (operations[0].params.preset_name if operations else "lab")
+    deep = bool(operations)
+    window = args.window if args.window is not None else \
+        DEEP_WINDOW_S if deep else DEFAULT_WINDOW_S
     spec = CampaignSpec(
-        preset=args.preset, duration_s=args.duration, window_s=args.window, seed=args.seed,
+        preset=preset,
+        duration_s=DEFAULT_DURATION_S if args.duration is None else args.duration,
+        window_s=window, seed=args.seed,
         controllers=_names("--controllers", args.controllers), kinds=kinds,
-        sides=_names("--sides", args.sides), magnitudes=_magnitudes(args.magnitudes, kinds),
-        onsets_s=_numbers("--onsets", args.onsets), loads=_numbers("--loads", args.loads))
+        sides=_names("--sides", args.sides),
+        magnitudes=_magnitudes(args.magnitudes, kinds,
+                               DEEP_MAGNITUDES if deep else DEFAULT_MAGNITUDES),
+        onsets_s=DEFAULT_ONSETS if args.onsets is None or deep else
+        _numbers("--onsets", args.onsets),
+        loads=_numbers("--loads", args.loads), operations=operations)
     spec.validate()
     return spec
 
@@ -757,10 +861,12 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.json:
         outputs.write_json(to_json(spec, gains, rows, summary, wall), args.json)
     human = sys.stderr if args.json == "-" else sys.stdout
-    print(f"{n} cases ({spec.preset}, {spec.duration_s:g} s runs, {spec.window_s:g} s fault "
+    runs = ", ".join(f"{op.name} {op.duration_s:g} s" for op in spec.operations) \
+        if spec.operations else f"{spec.duration_s:g} s runs"
+    print(f"{n} cases ({spec.preset}, {runs}, {spec.window_s:g} s fault "
           f"windows): {n - reused[0]} run in {wall:.1f} s, {reused[0]} found in {args.csv}",
           file=human)
-    print(summary_text(summary), file=human)
+    print(summary_text(summary, rows if spec.operations else None), file=human)
     if args.figures:
         for path in figures(rows, spec, args.figures):
             _stderr(args)(f"wrote {path}")

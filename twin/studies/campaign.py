@@ -1,17 +1,31 @@
-"""Fault campaigns: a grid of single-fault rollouts, fault kind x side x magnitude x onset time
-x conveyance load, for each controller, run on any ``concurrent.futures.Executor``.
+"""Fault campaigns: a grid of single-fault rollouts, [operation x] fault kind x side x
+magnitude x onset time x conveyance load, for each controller, run on any
+``concurrent.futures.Executor``.
 
 Each case injects one fault of a fixed window length (``window_s``) starting at its onset, on
-one EMA, into a run of ``duration_s`` seconds of the preset's hoisting profile; the load scales
-the preset's ``skip_mass_kg`` (conveyance plus payload). A case's seed comes from the campaign
-seed and the case's identity alone (:func:`twin.studies.executors.case_seed`), so a case
-gives the same numbers on a process pool, on a Dask cluster, alone or in any grid.
+one EMA. Without operations (the lab campaign) the run is ``duration_s`` seconds of the
+preset's hoisting profile; with operations (:class:`Operation`: a fault-free scenario, e.g.
+the deep shaft's loaded hoisting cycle or its lowering cycle with loading) each case runs one
+operation for its own duration, with its profile, events and parameter overrides, and each
+operation has its own onsets (its phases: acceleration, cruise, deceleration, loading). The
+load scales the run's ``skip_mass_kg`` (conveyance plus payload). A case's seed comes from
+the campaign seed and the case's identity alone (:func:`twin.studies.executors.case_seed`),
+so a case gives the same numbers on a process pool, on a Dask cluster, alone or in any grid.
+A lab case's identity (and so its seed) is what it was before operations existed; an
+operation case's identity ends with the operation's name.
 
 The table has one row per case. Rows are appended and flushed as cases finish, so an
 interrupted campaign keeps what it finished, and a rerun on the same CSV (``--resume``, the
 default when the file exists) runs only the missing cases. A diverged rollout is a row with
 ``within_regulation`` false and the error text, not a failure of the campaign (so is a case whose
 controller failed).
+
+The CSV of a campaign without operations has the columns it always had (``LAB_COLUMNS``), so a
+lab campaign's table is bitwise what it was; a table that holds operation cases has two more,
+``operation`` (its name) and ``operation_id`` (a fingerprint of the operation's parameters,
+profile, events and duration: rows of a changed operation are not reused). An old table is read
+with both empty, which is what a lab case's are, so it resumes as before; a table that holds
+both kinds is written with the operation columns.
 """
 
 from __future__ import annotations
@@ -35,6 +49,7 @@ from twin.files import atomic_path
 from twin.gains.factory import make_controller
 from twin.plant.faults import ACTUATORS, KINDS, Fault
 from twin.plant.params import PRESETS, PlantParams, design_model
+from twin.plant.profile import Event, Profile
 from twin.sim.metrics import REGULATION_LIMIT, json_value
 from twin.sim.runner import RunFields, check_run, run
 from twin.studies.executors import case_seed
@@ -56,12 +71,46 @@ DEFAULT_LOADS = (1.0,)
 DEFAULT_WINDOW_S = 1.5
 DEFAULT_DURATION_S = 12.0
 DEFAULT_CSV = "campaign.csv"
+
+# The deep-shaft campaign (``--preset deep-shaft``). Operations are the built-in fault-free
+# scenarios below, each with the fault onsets (s) that put a window in one of its phases. The
+# default runs one phase of each of two operations: the loaded hoisting cycle with the fault
+# in its acceleration (the longest rope, the highest tensions, the bounce mode excited) and
+# the loading at the bottom with the fault while the ore flows; 84 cases, ~24 min on one
+# worker (docs/campaign.md; a 100 s hoisting case costs 24-31 s of CPU, a 25 s loading case
+# ~7 s). ``--phases all`` is the larger grid (the lowering cycle with its loading included).
+DEEP_PHASES: dict[str, dict[str, float]] = {
+    # trapezoid: accelerate 0.5-18.5 s, cruise to 78.3 s, decelerate to 96.3 s (100 s run)
+    "deep_shaft_hoist": {"acceleration": 8.0, "cruise": 40.0, "deceleration": 80.0},
+    # s-curve: accelerate 0.5-20.5 s, cruise to 78.3 s, decelerate to 98.3 s, load 101-111 s
+    "deep_shaft_lower": {"acceleration": 8.0, "cruise": 40.0, "deceleration": 80.0,
+                         "loading": 101.0},
+    # at rest at the bottom, loaded 5-15 s (25 s run)
+    "deep_shaft_load": {"loading": 5.0},
+}
+PHASES = ("acceleration", "cruise", "deceleration", "loading")
+DEEP_DEFAULT_PHASES = {"deep_shaft_hoist": ("acceleration",), "deep_shaft_load": ("loading",)}
+DEEP_OPERATIONS = tuple(DEEP_DEFAULT_PHASES)
+# 10 s windows: ~3 periods of the 0.29 Hz bounce mode, over half of an 18-20 s acceleration
+# or deceleration, the whole 10 s loading (the lab's 1.5 s is 1/8 of its 12 s run).
+DEEP_WINDOW_S = 10.0
+# efficiency and transmission as the lab's (dimensionless); resistance z_addf scaled by the
+# drives' peak torques K_t i_max (lab 5.76 N m, deep shaft 480 N m: x83): the lab's 0.1 and
+# 0.2 N m are 1.7 % and 3.5 % of its peak, 8 and 16 N m are 1.7 % and 3.3 % of the deep one's
+# (and 0.22 / 0.44 of the ~36 N m a deep EMA's motor holds against the screw load).
+DEEP_MAGNITUDES: dict[str, tuple[float, ...]] = {
+    "efficiency": (0.6, 1.0),
+    "resistance": (8.0, 16.0),
+    "transmission": (0.3, 0.5),
+    "stuck": (0.0,),
+}
 HEALTH_CHECK_S = 5.0         # while no case finishes, ask the executor whether it can go on
 MAX_CASES = 100_000          # a grid beyond this is a typo (100 000 12 s cases: ~2 core-weeks)
 
-COLUMNS = ("preset", "duration_s", "window_s", "controller", "kind", "side", "magnitude",
-           "onset_s", "load_factor", "skip_mass_kg", "seed", "gains_id", "rms_n", "rss_n",
-           "max_abs_n", "max_ratio", "within_regulation", "wall_s", "error")
+LAB_COLUMNS = ("preset", "duration_s", "window_s", "controller", "kind", "side", "magnitude",
+               "onset_s", "load_factor", "skip_mass_kg", "seed", "gains_id", "rms_n", "rss_n",
+               "max_abs_n", "max_ratio", "within_regulation", "wall_s", "error")
+COLUMNS = (LAB_COLUMNS[0], "operation", "operation_id", *LAB_COLUMNS[1:])
 METRICS = ("rms_n", "rss_n", "max_abs_n", "max_ratio", "within_regulation")
 _FLOATS = ("duration_s", "window_s", "magnitude", "onset_s", "load_factor", "skip_mass_kg",
            "rms_n", "rss_n", "max_abs_n", "max_ratio", "wall_s")
@@ -77,12 +126,51 @@ class Case:
     magnitude: float
     onset_s: float
     load_factor: float
+    operation: str = ""             # "" = the preset's hoisting profile (the lab campaign)
 
     @property
     def identity(self) -> str:
-        """What the case's seed is derived from (floats by their exact repr)."""
-        return (f"{self.controller}|{self.kind}|{self.side}|{self.magnitude!r}|"
+        """What the case's seed is derived from (floats by their exact repr); a lab case's
+        is what it was before operations existed."""
+        base = (f"{self.controller}|{self.kind}|{self.side}|{self.magnitude!r}|"
                 f"{self.onset_s!r}|{self.load_factor!r}")
+        return f"{base}|{self.operation}" if self.operation else base
+
+
+@dataclass(frozen=True)
+class Operation:
+    """A fault-free run that the campaign injects its faults into: ``params`` (the preset
+    with the scenario's overrides; ``skip_mass_kg`` is what a load factor scales), the drum
+    ``profile`` (None: the parameter set's trapezoid), ``events`` (estops, loading),
+    ``duration_s`` (s), ``plant``, and the fault ``onsets_s`` (s) that are meaningful for it.
+    Built from a scenario file by the CLI (``twin.io.cli``)."""
+
+    name: str
+    params: PlantParams
+    duration_s: float
+    onsets_s: tuple[float, ...]
+    profile: Profile | None = None
+    events: tuple[Event, ...] = ()
+    plant: str = "mujoco"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "onsets_s", tuple(map(float, self.onsets_s)))
+        object.__setattr__(self, "duration_s", float(self.duration_s))
+        object.__setattr__(self, "events", tuple(self.events))
+
+    @property
+    def fingerprint(self) -> str:
+        """12 hex digits of what the run is (not its name or onsets): a table's rows of an
+        operation that has since changed are not reused."""
+        data = {"params": dataclasses.asdict(self.params), "duration_s": self.duration_s,
+                "plant": self.plant,
+                "profile": None if self.profile is None else self.profile.to_dict(),
+                "events": [e.to_dict() for e in self.events]}
+        text = json.dumps(data, sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+    def with_onsets(self, onsets_s: Iterable[float]) -> Operation:
+        return dataclasses.replace(self, onsets_s=tuple(onsets_s))
 
 
 @dataclass(frozen=True)
@@ -100,11 +188,14 @@ class CampaignSpec:
         default_factory=lambda: dict(DEFAULT_MAGNITUDES))
     onsets_s: tuple[float, ...] = DEFAULT_ONSETS
     loads: tuple[float, ...] = DEFAULT_LOADS
+    # with operations, each case runs one of them (its duration, its onsets; ``duration_s``
+    # and ``onsets_s`` are not used)
+    operations: tuple[Operation, ...] = ()
 
     def __post_init__(self) -> None:
         # numbers as floats, so that 1 and 1.0 name the same case (and give the same seed)
         put = object.__setattr__
-        for name in ("controllers", "kinds", "sides"):
+        for name in ("controllers", "kinds", "sides", "operations"):
             put(self, name, tuple(getattr(self, name)))
         put(self, "onsets_s", tuple(map(float, self.onsets_s)))
         put(self, "loads", tuple(map(float, self.loads)))
@@ -113,10 +204,25 @@ class CampaignSpec:
         put(self, "window_s", float(self.window_s))
 
     def cases(self) -> list[Case]:
-        """The grid in a fixed order: controller, kind, side, magnitude, onset, load."""
+        """The grid in a fixed order: controller, [operation,] kind, side, magnitude, onset,
+        load."""
+        if self.operations:
+            return [Case(c, k, s, m, t, w, op.name) for c in self.controllers
+                    for op in self.operations for k in self.kinds for s in self.sides
+                    for m in self.magnitudes[k] for t in op.onsets_s for w in self.loads]
         return [Case(c, k, s, m, t, w) for c in self.controllers for k in self.kinds
                 for s in self.sides for m in self.magnitudes[k] for t in self.onsets_s
                 for w in self.loads]
+
+    def operation(self, name: str) -> Operation | None:
+        """The operation called ``name`` (None for "", the lab campaign's run)."""
+        if not name:
+            return None
+        return next(op for op in self.operations if op.name == name)
+
+    def duration_of(self, case: Case) -> float:
+        op = self.operation(case.operation)
+        return self.duration_s if op is None else op.duration_s
 
     def seed_of(self, case: Case) -> int:
         return case_seed(self.seed, case.identity)
@@ -138,9 +244,12 @@ class CampaignSpec:
             raise BadInput("--duration", f"must be > 0 s (got {self.duration_s!r})")
         if not (math.isfinite(self.window_s) and 0 < self.window_s <= self.duration_s):
             raise BadInput("--window", f"must be in (0, duration] s (got {self.window_s!r})")
+        names = tuple(op.name for op in self.operations)
+        onset_lists = [("--onsets", op.onsets_s) for op in self.operations] or \
+            [("--onsets", self.onsets_s)]
         for flag, values in (("--controllers", self.controllers), ("--kinds", self.kinds),
-                             ("--sides", self.sides), ("--onsets", self.onsets_s),
-                             ("--loads", self.loads)):
+                             ("--sides", self.sides), *onset_lists, ("--loads", self.loads),
+                             *([("--operations", names)] if names else [])):
             if not values:
                 raise BadInput(flag, "needs at least one value")
             if len(set(values)) != len(values):
@@ -152,46 +261,68 @@ class CampaignSpec:
                 if v not in allowed and not (flag == "--controllers" and
                                              registry.is_import_path(v)):
                     raise BadInput(flag, f"{v!r} is not one of {', '.join(allowed)}")
-        for t in self.onsets_s:
-            if not (math.isfinite(t) and 0 <= t and t + self.window_s <= self.duration_s):
-                raise BadInput("--onsets", f"onset {t:g} s: the {self.window_s:g} s window must "
-                                           f"lie inside the {self.duration_s:g} s run")
+        for op in self.operations:
+            if not op.name or "|" in op.name or op.params.preset_name != self.preset:
+                raise BadInput("--operations", f"operation {op.name!r}: a name without '|', "
+                                               f"on the {self.preset} preset (it is on "
+                                               f"{op.params.preset_name})")
+        for op in self.operations or (None,):
+            duration = self.duration_s if op is None else op.duration_s
+            run_name = "" if op is None else f" of {op.name}"
+            for t in (self.onsets_s if op is None else op.onsets_s):
+                if not (math.isfinite(t) and 0 <= t and t + self.window_s <= duration):
+                    raise BadInput("--onsets", f"onset {t:g} s: the {self.window_s:g} s window "
+                                               f"must lie inside the {duration:g} s "
+                                               f"run{run_name}")
         for k in self.kinds:
             mags = self.magnitudes.get(k, ())
             if not mags:
                 raise BadInput("--magnitudes", f"no magnitudes for kind {k}")
             if len(set(mags)) != len(mags):
                 raise BadInput("--magnitudes", f"{k} lists a magnitude twice")
+        onsets = sum(len(op.onsets_s) for op in self.operations) if self.operations else \
+            len(self.onsets_s)
         n = sum(len(self.magnitudes[k]) for k in self.kinds) * len(self.controllers) * \
-            len(self.sides) * len(self.onsets_s) * len(self.loads)
+            len(self.sides) * onsets * len(self.loads)
         if n > MAX_CASES:
             raise BadInput("--onsets", f"the grid has {n} cases (at most {MAX_CASES}): fewer "
                                        "controllers, kinds, sides, magnitudes, onsets or loads")
         for w in self.loads:
             if not (math.isfinite(w) and w > 0):
                 raise BadInput("--loads", f"load factors must be > 0 (got {w!r})")
-            try:
-                p = self.params(w)
-            except BadInput as e:
-                raise BadInput("--loads", f"load x{w:g}: {e}") from None
-            for k in self.kinds:
-                for m in self.magnitudes[k]:
-                    try:
-                        Fault("left", k, m, 0.0, self.window_s).validate(self.duration_s,
-                                                                         "fault", p)
-                    except BadInput as e:
-                        raise BadInput("--magnitudes", f"{k} {m!r}: {e}") from None
-            try:
-                check_run(p, None, [], self.duration_s, 0, "mujoco",
-                          fields=RunFields(duration="--duration"))
-            except BadInput as e:
-                if e.field == "--duration":
-                    raise
-                raise BadInput("--loads", f"load x{w:g}: {e}") from None
+            for op in self.operations or (None,):
+                self._check_run(w, op)
 
-    def params(self, load_factor: float) -> PlantParams:
-        """The preset with the skip mass scaled by ``load_factor``."""
-        base = PRESETS[self.preset]
+    def _check_run(self, w: float, op: Operation | None) -> None:
+        """The runs of load factor ``w`` (on operation ``op``) and their faults are valid."""
+        where = "" if op is None else f" on {op.name}"
+        try:
+            p = self.params(w, op)
+        except BadInput as e:
+            raise BadInput("--loads", f"load x{w:g}{where}: {e}") from None
+        duration = self.duration_s if op is None else op.duration_s
+        for k in self.kinds:
+            for m in self.magnitudes[k]:
+                try:
+                    Fault("left", k, m, 0.0, self.window_s).validate(duration, "fault", p)
+                except BadInput as e:
+                    raise BadInput("--magnitudes", f"{k} {m!r}: {e}") from None
+        try:
+            if op is None:
+                check_run(p, None, [], duration, 0, "mujoco",
+                          fields=RunFields(duration="--duration"))
+            else:
+                check_run(p, None, [], duration, 0, op.plant, op.profile, op.events)
+        except BadInput as e:
+            if e.field == "--duration":
+                raise
+            flag = "--loads" if op is None or w != 1.0 else "--operations"
+            raise BadInput(flag, f"load x{w:g}{where}: {e}") from None
+
+    def params(self, load_factor: float, op: Operation | None = None) -> PlantParams:
+        """The preset (or the operation's parameters) with the skip mass scaled by
+        ``load_factor``."""
+        base = PRESETS[self.preset] if op is None else op.params
         return base.replace(skip_mass_kg=base.skip_mass_kg * load_factor) \
             if load_factor != 1.0 else base
 
@@ -202,7 +333,11 @@ class CampaignSpec:
                 "sides": list(self.sides),
                 "magnitudes": {k: list(self.magnitudes[k]) for k in self.kinds},
                 "onsets_s": list(self.onsets_s), "loads": list(self.loads),
-                "cases": len(self.cases())}
+                "cases": len(self.cases()),
+                **({"operations": [{"name": op.name, "operation_id": op.fingerprint,
+                                    "duration_s": op.duration_s,
+                                    "onsets_s": list(op.onsets_s)}
+                                   for op in self.operations]} if self.operations else {})}
 
 
 # --- one case -------------------------------------------------------------------------------
@@ -214,10 +349,23 @@ def resolve_gains(spec: CampaignSpec, gains_file: str | None = None) -> dict[str
     wherever they run, even if the gains file changes or differs on a worker."""
     def tuned(c: str) -> bool:
         return not registry.is_import_path(c) and registry.get(c).tuned
-    return {c: getattr(make_controller(c, PRESETS[spec.preset],
-                                       gains_file if tuned(c) else None, field="--controllers",
-                                       gains_field="--gains"), "g", None)
-            for c in spec.controllers}
+
+    def resolve(c: str, p: PlantParams) -> Any:
+        return getattr(make_controller(c, p, gains_file if tuned(c) else None,
+                                       field="--controllers", gains_field="--gains"), "g", None)
+    if spec.operations:
+        # per operation, designed for its parameters as ``run --scenario`` does (the force
+        # gains scale with its conveyance: AFSMC's boundary is not the same for 13 t and 25 t)
+        return {(c, op.name): resolve(c, op.params) for c in spec.controllers
+                for op in spec.operations}
+    return {c: resolve(c, PRESETS[spec.preset]) for c in spec.controllers}
+
+
+def gains_for(gains: dict[Any, Any], case: Case) -> Any:
+    """The gains of ``case`` in a :func:`resolve_gains` dict (by controller and operation, or
+    by controller)."""
+    key = (case.controller, case.operation)
+    return gains[key] if key in gains else gains[case.controller]
 
 
 def gains_id(gains: Any) -> str:
@@ -235,14 +383,19 @@ Task = tuple[CampaignSpec, Case, Any]
 def run_case(task: Task) -> dict[str, Any]:
     """Run one case (in a worker) with the given gains and return its table row."""
     spec, case, gains = task
-    p = spec.params(case.load_factor)
+    op = spec.operation(case.operation)
+    p = spec.params(case.load_factor, op)
     seed = spec.seed_of(case)
     row = _row_head(spec, case, seed, p.skip_mass_kg, gains_id(gains))
     t0 = time.perf_counter()
     try:
         controller = make_controller(case.controller, p) if gains is None else \
             registry.build(case.controller, design_model(p), gains)
-        r = run(p, controller, [spec.fault(case)], spec.duration_s, seed)
+        if op is None:
+            r = run(p, controller, [spec.fault(case)], spec.duration_s, seed)
+        else:
+            r = run(p, controller, [spec.fault(case)], op.duration_s, seed, op.plant,
+                    profile=op.profile, events=op.events)
         row.update(r.metrics())
     except (SimulationFailed, ArithmeticError) as e:
         row.update({m: math.nan for m in METRICS}, within_regulation=False,
@@ -253,7 +406,10 @@ def run_case(task: Task) -> dict[str, Any]:
 
 def _row_head(spec: CampaignSpec, case: Case, seed: int, skip_mass_kg: float,
               gains: str) -> dict[str, Any]:
-    return {"preset": spec.preset, "duration_s": spec.duration_s, "window_s": spec.window_s,
+    op = spec.operation(case.operation)
+    return {"preset": spec.preset, "operation": case.operation,
+            "operation_id": "" if op is None else op.fingerprint,
+            "duration_s": spec.duration_of(case), "window_s": spec.window_s,
             "controller": case.controller, "kind": case.kind, "side": case.side,
             "magnitude": case.magnitude, "onset_s": case.onset_s,
             "load_factor": case.load_factor, "skip_mass_kg": skip_mass_kg, "seed": seed,
@@ -262,9 +418,9 @@ def _row_head(spec: CampaignSpec, case: Case, seed: int, skip_mass_kg: float,
 
 def row_key(row: dict[str, Any]) -> tuple:
     """What makes a row the result of one case of one campaign."""
-    return (row["preset"], row["duration_s"], row["window_s"], row["controller"], row["kind"],
-            row["side"], row["magnitude"], row["onset_s"], row["load_factor"], row["seed"],
-            row["gains_id"])
+    return (row["preset"], row["operation"], row["operation_id"], row["duration_s"],
+            row["window_s"], row["controller"], row["kind"], row["side"], row["magnitude"],
+            row["onset_s"], row["load_factor"], row["seed"], row["gains_id"])
 
 
 def case_key(spec: CampaignSpec, case: Case, gains: str) -> tuple:
@@ -281,14 +437,19 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
-def _csv_line(row: dict[str, Any]) -> str:
+def _csv_line(row: dict[str, Any], columns: tuple[str, ...] = COLUMNS) -> str:
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([_cell(row[c]) for c in COLUMNS])
+    csv.writer(buf, lineterminator="\n").writerow([_cell(row[c]) for c in columns])
     return buf.getvalue()
 
 
+def table_columns(rows: Iterable[dict[str, Any]]) -> tuple[str, ...]:
+    """The lab columns if no row is of an operation (the table as it always was), else all."""
+    return COLUMNS if any(r["operation"] for r in rows) else LAB_COLUMNS
+
+
 def _parse(raw: dict[str, str]) -> dict[str, Any]:
-    row: dict[str, Any] = dict(raw)
+    row: dict[str, Any] = {"operation": "", "operation_id": "", **raw}
     for c in _FLOATS:
         row[c] = float(raw[c]) if raw[c] != "" else math.nan
     row["seed"] = int(raw["seed"])
@@ -310,7 +471,8 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
     if not text.strip():
         return []
     reader = csv.DictReader(io.StringIO(text))
-    if tuple(reader.fieldnames or ()) != COLUMNS:
+    columns = tuple(reader.fieldnames or ())
+    if columns not in (COLUMNS, LAB_COLUMNS):
         raise BadInput("--csv", f"{path} is not a campaign table (its columns differ); "
                                 "use another file or --no-resume")
     lines = text.endswith("\n")
@@ -320,7 +482,7 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
         if i == len(raws) - 1 and not lines:
             break                           # the last line was being written
         try:
-            if None in raw or any(raw[c] is None for c in COLUMNS):
+            if None in raw or any(raw[c] is None for c in columns):
                 continue
             rows.append(_parse(raw))
         except ValueError:
@@ -328,12 +490,16 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
     return rows
 
 
-def write_table(path: str | Path, rows: Iterable[dict[str, Any]]) -> None:
-    """Replace the CSV at once (a temporary file renamed over it)."""
+def write_table(path: str | Path, rows: Iterable[dict[str, Any]],
+                columns: tuple[str, ...] | None = None) -> None:
+    """Replace the CSV at once (a temporary file renamed over it), with ``columns`` (default
+    :func:`table_columns`)."""
+    rows = list(rows)
+    columns = table_columns(rows) if columns is None else columns
     with atomic_path(path) as tmp, tmp.open("w", encoding="utf-8") as f:
-        f.write(",".join(COLUMNS) + "\n")
+        f.write(",".join(columns) + "\n")
         for row in rows:
-            f.write(_csv_line(row))
+            f.write(_csv_line(row, columns))
 
 
 # --- the campaign ---------------------------------------------------------------------------
@@ -356,9 +522,8 @@ def run_campaign(spec: CampaignSpec, executor: Executor, csv_path: str | Path | 
     spec.validate()
     runner = runner or run_case
     gains = resolve_gains(spec) if gains is None else gains
-    ids = {c: gains_id(gains[c]) for c in spec.controllers}
     cases = spec.cases()
-    keys = [case_key(spec, c, ids[c.controller]) for c in cases]
+    keys = [case_key(spec, c, gains_id(gains_for(gains, c))) for c in cases]
     wanted = set(keys)
     done: dict[tuple, dict[str, Any]] = {}
     others: list[dict[str, Any]] = []
@@ -373,8 +538,10 @@ def run_campaign(spec: CampaignSpec, executor: Executor, csv_path: str | Path | 
         if others and note:
             note(f"{len(others)} row(s) in {path} belong to another grid, seed or gain set: "
                  "kept, not summarised")
+    columns = COLUMNS if spec.operations or any(r["operation"] for r in others) \
+        else LAB_COLUMNS
     if path is not None:
-        write_table(path, [*done.values(), *others])     # drops a half-written last line
+        write_table(path, [*done.values(), *others], columns)   # drops a half-written line
     todo = [(c, k) for c, k in zip(cases, keys, strict=True) if k not in done]
     if progress:
         progress(len(cases) - len(todo), len(cases))
@@ -384,12 +551,12 @@ def run_campaign(spec: CampaignSpec, executor: Executor, csv_path: str | Path | 
         row = fut.result()
         done[futures[fut]] = row
         if sink is not None:
-            sink.write(_csv_line(row))
+            sink.write(_csv_line(row, columns))
             sink.flush()
         if progress:
             progress(1, len(cases))
 
-    futures = {executor.submit(runner, (spec, c, gains[c.controller])): k for c, k in todo}
+    futures = {executor.submit(runner, (spec, c, gains_for(gains, c))): k for c, k in todo}
     health = getattr(executor, "health", None)     # a Dask cluster that lost its workers
     try:
         pending = set(futures)
@@ -412,7 +579,7 @@ def run_campaign(spec: CampaignSpec, executor: Executor, csv_path: str | Path | 
             sink.close()
     rows = [done[k] for k in keys]
     if path is not None:
-        write_table(path, [*rows, *others])
+        write_table(path, [*rows, *others], columns)
     return rows
 
 
@@ -434,7 +601,9 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def summary_text(summary: dict[str, dict[str, Any]]) -> str:
+def summary_text(summary: dict[str, dict[str, Any]],
+                 rows: list[dict[str, Any]] | None = None) -> str:
+    """The summary's lines (with ``rows``, each controller's worst case and mean too)."""
     lines = [f"fraction of cases kept within the {100 * REGULATION_LIMIT:.0f} % band "
              "(max |dF|/F_avg):"]
     for name, s in summary.items():
@@ -442,30 +611,115 @@ def summary_text(summary: dict[str, dict[str, Any]]) -> str:
         lines.append(f"  {name:<7} {s['within_band']:4d}/{s['cases']:<4d} "
                      f"{100 * s['fraction_within_band']:6.1f} %   worst {worst:>9}   "
                      f"diverged {s['diverged']}")
+    for t in controller_table(rows or []):
+        lines.append(f"  {t['controller']:<7} worst: {t['worst_case']}; mean of the max "
+                     f"ratios {_pct(t['mean_max_ratio'])}")
     return "\n".join(lines)
 
 
-def _json_row(row: dict[str, Any]) -> dict[str, Any]:
-    return {c: json_value(row[c]) for c in COLUMNS}
+def _json_row(row: dict[str, Any], columns: tuple[str, ...]) -> dict[str, Any]:
+    return {c: json_value(row[c]) for c in columns}
+
+
+def _gains_key(key: Any) -> str:
+    return key if isinstance(key, str) else "@".join(key)     # (controller, operation)
 
 
 def to_json(spec: CampaignSpec, gains: dict[str, Any], rows: list[dict[str, Any]],
             summary: dict[str, dict[str, Any]], wall_s: float) -> dict[str, Any]:
     """The campaign's ``--json`` document: grid, gains, summary and rows (JSON-safe)."""
-    return {"campaign": {**spec.describe(), "gains": {
-                c: {"gains_id": gains_id(g), "gains": dataclasses.asdict(g)
-                    if dataclasses.is_dataclass(g) else None} for c, g in gains.items()}},
-            "summary": {c: {k: json_value(v) for k, v in d.items()}
-                        for c, d in summary.items()},
-            "rows": [_json_row(r) for r in rows], "wall_s": wall_s}
+    columns = table_columns(rows)
+    out = {"campaign": {**spec.describe(), "gains": {
+                _gains_key(c): {"gains_id": gains_id(g), "gains": dataclasses.asdict(g)
+                                if dataclasses.is_dataclass(g) else None}
+                for c, g in gains.items()}},
+           "summary": {c: {k: json_value(v) for k, v in d.items()}
+                       for c, d in summary.items()},
+           "rows": [_json_row(r, columns) for r in rows], "wall_s": wall_s}
+    if spec.operations:
+        out["controllers"] = [{**t, "mean_max_ratio": json_value(t["mean_max_ratio"]),
+                               "worst_max_ratio": json_value(t["worst_max_ratio"])}
+                              for t in controller_table(rows)]
+    return out
+
+
+# --- per controller: in band, worst case, mean ---------------------------------------------
+
+def _badness(row: dict[str, Any]) -> float:
+    """A case's max ratio for ranking: a diverged case (no ratio) is the worst of all."""
+    return math.inf if row["error"] or math.isnan(row["max_ratio"]) else row["max_ratio"]
+
+
+def describe_case(row: dict[str, Any]) -> str:
+    """A case in words: ``efficiency 1 on the right EMA at 5 s of deep_shaft_hoist``."""
+    what = "stuck" if row["kind"] == "stuck" else f"{row['kind']} {row['magnitude']:g}" + \
+        (" N m" if row["kind"] == "resistance" else "")
+    where = f" of {row['operation']}" if row["operation"] else ""
+    load = f", load x{row['load_factor']:g}" if row["load_factor"] != 1.0 else ""
+    return f"{what} on the {row['side']} EMA at {row['onset_s']:g} s{where}{load}"
+
+
+def controller_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per controller (in the rows' order): ``cases``, ``within_band``, ``unbounded`` (cases
+    without a finite max ratio: diverged, or both ropes slack so that F_avg = 0),
+    ``mean_max_ratio`` (over the finite ones; NaN if none), ``worst_max_ratio`` (inf for a
+    case without a finite ratio) and ``worst_case`` (:func:`describe_case`, with the error if
+    it diverged)."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        t = out.setdefault(r["controller"], {"controller": r["controller"], "cases": 0,
+                                             "within_band": 0, "unbounded": 0,
+                                             "_finite": [], "_worst": None})
+        t["cases"] += 1
+        t["within_band"] += bool(r["within_regulation"])
+        if math.isfinite(_badness(r)):
+            t["_finite"].append(r["max_ratio"])
+        else:
+            t["unbounded"] += 1
+        if t["_worst"] is None or _badness(r) > _badness(t["_worst"]):
+            t["_worst"] = r
+    table = []
+    for t in out.values():
+        finite, worst = t.pop("_finite"), t.pop("_worst")
+        t["mean_max_ratio"] = sum(finite) / len(finite) if finite else math.nan
+        t["worst_max_ratio"] = _badness(worst)
+        t["worst_case"] = describe_case(worst) + (f" ({worst['error']})" if worst["error"]
+                                                  else "")
+        table.append(t)
+    return table
+
+
+def _pct(v: float) -> str:
+    return "-" if math.isnan(v) else "inf" if math.isinf(v) else f"{100 * v:.2f} %"
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """The per-controller table (docs, README): cases in band / total, the worst case with
+    what it was, the mean of the max ratios."""
+    lines = ["| controller | in the 10 % band | worst max dF/F_avg | worst case | "
+             "mean max dF/F_avg |", "|---|---|---|---|---|"]
+    for t in controller_table(rows):
+        unbounded = f" ({t['unbounded']} unbounded)" if t["unbounded"] else ""
+        lines.append(f"| {t['controller']} | {t['within_band']} / {t['cases']} | "
+                     f"{_pct(t['worst_max_ratio'])} | {t['worst_case']} | "
+                     f"{_pct(t['mean_max_ratio'])}{unbounded} |")
+    return "\n".join(lines)
+
+
+def readme_summary(csv_path: str | Path) -> str:
+    """The markdown table of :func:`markdown_table` for the rows in a campaign CSV (e.g.
+    ``docs/campaign/deep_shaft.csv``), for the README: ``python -c "from
+    twin.studies.campaign import readme_summary; print(readme_summary('FILE'))"``."""
+    return markdown_table(read_table(csv_path))
 
 
 def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path) -> list[str]:
-    """Heat maps of max |dF|/F_avg over magnitude (rows) and onset (columns): one figure per
-    faulty side and load, one panel per controller (row) and fault kind (column). Green is
-    inside the 10 % band, yellow at its edge, red outside (the colour saturates at 3x the
-    limit; the cell text gives the value in %); a diverged case is black. Returns the paths
-    written."""
+    """Heat maps of max |dF|/F_avg over magnitude (rows) and onset (columns; with operations,
+    each operation's onsets in turn): one figure per faulty side and load, one panel per
+    controller (row) and fault kind (column). Green is inside the 10 % band, yellow at its
+    edge, red outside (the colour saturates at 3x the limit; the cell text gives the value in
+    %); a case without a finite ratio is black ("div" diverged, "inf" both ropes slack).
+    Returns the paths written."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -474,8 +728,15 @@ def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path)
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    by = {(r["controller"], r["kind"], r["side"], r["magnitude"], r["onset_s"],
-           r["load_factor"]): r for r in rows}
+    by = {(r["controller"], r["kind"], r["side"], r["magnitude"], r["operation"],
+           r["onset_s"], r["load_factor"]): r for r in rows}
+    if spec.operations:
+        columns = [(op.name, t) for op in spec.operations for t in op.onsets_s]
+        labels = [f"{op.removeprefix(spec.preset.replace('-', '_') + '_')}\n{t:g}"
+                  for op, t in columns]
+    else:
+        columns = [("", t) for t in spec.onsets_s]
+        labels = [f"{t:g}" for t in spec.onsets_s]
     limit = 100 * REGULATION_LIMIT
     # saturate well past the limit, so that the band edge, not the worst case, sets the scale
     norm = TwoSlopeNorm(vmin=0.0, vcenter=limit, vmax=3 * limit)
@@ -491,30 +752,35 @@ def figures(rows: list[dict[str, Any]], spec: CampaignSpec, out_dir: str | Path)
                 for j, k in enumerate(spec.kinds):
                     ax = axes[i, j]
                     mags = spec.magnitudes[k]
-                    grid = 100 * np.array([[by[c, k, side, m, t, load]["max_ratio"]
-                                            for t in spec.onsets_s] for m in mags])
+                    grid = 100 * np.array([[by[c, k, side, m, op, t, load]["max_ratio"]
+                                            for op, t in columns] for m in mags])
                     image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", cmap=cmap,
                                       norm=norm, aspect="auto")
                     for (a, b), v in np.ndenumerate(grid):
-                        ax.text(b, a, "div" if not math.isfinite(v) else f"{v:.1f}",
+                        ax.text(b, a, "div" if math.isnan(v) else "inf" if math.isinf(v)
+                                else f"{v:.1f}",
                                 ha="center", va="center", fontsize=7,
                                 color="white" if not math.isfinite(v) else "black")
-                    ax.set_xticks(range(len(spec.onsets_s)),
-                                  [f"{t:g}" for t in spec.onsets_s])
+                    ax.set_xticks(range(len(columns)), labels,
+                                  fontsize=7 if spec.operations else None)
                     unit = {"resistance": " (N m)"}.get(k, "")
                     ax.set_yticks(range(len(mags)),
                                   ["-" if k == "stuck" else f"{m:g}" for m in mags])
                     if i == nc - 1:
-                        ax.set_xlabel("onset (s)")
+                        ax.set_xlabel("operation, onset (s)" if spec.operations
+                                      else "onset (s)")
                     if j == 0:
                         ax.set_ylabel(f"{c}\nmagnitude")
                     ax.set_title(f"{c} / {k}{unit}", fontsize=9)
             fig.colorbar(image, ax=axes, label="max |dF| / F_avg (%)", shrink=0.8,
                          extend="max")
+            runs = ", ".join(f"{op.name} {op.duration_s:g} s" for op in spec.operations) \
+                if spec.operations else f"{spec.duration_s:g} s runs"
             fig.suptitle(f"{spec.preset}: {side} EMA faults of {spec.window_s:g} s, load "
-                         f"x{load:g}, {spec.duration_s:g} s runs (10 % band at the colour "
-                         "midpoint)", fontsize=10)
-            paths.append(str(out / f"campaign_{side}_load{load:g}.png"))
+                         f"x{load:g}, {runs} (10 % band at the colour midpoint)",
+                         fontsize=10)
+            stem = f"campaign_{spec.preset}" if spec.operations else "campaign"
+            paths.append(str(out / f"{stem}_{side}_load{load:g}.png"))
             with atomic_path(paths[-1]) as tmp:
                 fig.savefig(tmp, dpi=110)
             plt.close(fig)
