@@ -160,9 +160,8 @@ register(ControllerSpec(
     search_space={"dsc.sigma1": (5.0, 500.0), "dsc.sigma2": (50.0, 2000.0),
                   "dsc.filter_time_s": (5e-4, 2e-2), "dsc.chi_a": (1.0, 500.0)},
     tension_loop_powers={"dsc.sigma1": 1, "dsc.eta1": 1, "dsc.varpi1": 1, "dsc.rho1": 1},
-    # e1_scale_n and eta1 are in newtons too but are not force-scaled: AFODST's deep-shaft
-    # results were measured without it (docs/deep_shaft.md)
-    force_gains=("dsc.f_ref_n",),
+    # e1_scale_n (N, the RBF input normalisation) and eta1 (N/s, the robust term on dF')
+    force_gains=("dsc.e1_scale_n", "dsc.eta1", "dsc.f_ref_n"),
     summary="the paper's scheme: fault observer, fuzzy allocation, dynamic surface control"))
 
 
