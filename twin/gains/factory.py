@@ -10,12 +10,20 @@ from typing import Any
 from controllers import registry
 from twin.errors import BadInput
 from twin.gains.scaling import force_scale, plant_scale, scaled
-from twin.gains.store import gains_from_file, stored_gains, stored_indicator, stored_scale
+from twin.gains.store import (
+    gains_from_file,
+    stored_design,
+    stored_gains,
+    stored_indicator,
+    stored_scale,
+)
 from twin.plant.params import PlantParams, design_model, require_params
 
 
 def default_gains(name: str, p: PlantParams) -> Any | None:
     """The gains registered controller ``name`` runs with on ``p`` by default: the stored
+    per-preset design for ``p.preset_name`` where one is stored (used as given, whatever the
+    scenario's overrides: a hoist keeps its gains when the skip is loaded), else the stored
     tuned gains (their tension loop scaled to ``p.preset_name`` off the lab rig: the stored
     factor, else the frequency-ratio rule, and their force gains by the weight ratio; AFODST
     with its fault indicator calibrated on that preset where one is stored), else its hand
@@ -23,6 +31,9 @@ def default_gains(name: str, p: PlantParams) -> Any | None:
     spec = registry.get(name)
     gains = stored_gains(name) if spec.tuned else None
     if gains is not None and p.preset_name != "lab":
+        design = stored_design(name, p.preset_name)
+        if design is not None:
+            return design
         factor = stored_scale(name, p.preset_name)
         gains = scaled(name, gains, factor if factor is not None else plant_scale(p),
                        force_scale(p))

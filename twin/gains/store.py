@@ -10,7 +10,9 @@ Format::
 
 ``controllers`` holds lab-tuned gains (``dataclasses.asdict`` of the controller's gains);
 ``presets`` the tension-loop scale factors that map them to another preset and, for AFODST,
-its fault indicator calibrated on that preset.
+its fault indicator calibrated on that preset; and, under ``design``, the per-preset design
+found from that mapping by ``hoist-twin tune --preset NAME`` (the gains a run on that preset
+uses by default).
 
 The stored defaults change only by an explicit maintainer step (``hoist-twin tune --output
 twin/gains/tuned_gains.json`` in a source checkout, reviewed and committed); ``tune`` never
@@ -69,6 +71,14 @@ def stored_scale(name: str, preset: str) -> float | None:
     """The stored tension-loop scale of ``name`` on ``preset``, or None."""
     entry = stored_preset_entry(name, preset)
     return float(entry["scale"]) if entry and "scale" in entry else None
+
+
+def stored_design(name: str, preset: str) -> Any | None:
+    """The stored per-preset design of ``name`` on ``preset`` (``hoist-twin tune --preset
+    NAME``, twin.gains.tuning.tune_preset: gains used as given), or None."""
+    entry = stored_preset_entry(name, preset)
+    design = entry.get("design") if entry else None
+    return registry.get(name).gains_from_dict(design["gains"]) if design else None
 
 
 def stored_indicator(preset: str) -> tuple[float, float] | None:

@@ -47,13 +47,13 @@ from controllers import AfodstGains, registry
 from controllers.lmi import observer_matrix, solve_observer_lmi
 from twin.errors import SimulationDiverged
 from twin.gains.factory import default_gains, with_indicator
-from twin.gains.scaling import force_scale, plant_scale, scaled, with_point
-from twin.gains.store import stored_gains, write_gains_file
+from twin.gains.scaling import force_scale, get_path, plant_scale, scaled, with_point
+from twin.gains.store import stored_gains, stored_scale, write_gains_file
 from twin.plant.faults import Fault
 from twin.plant.params import PRESETS, PlantParams, design_model
 from twin.plant.profile import hoist_distance
 from twin.pool import process_pool
-from twin.sim.metrics import json_value
+from twin.sim.metrics import REGULATION_LIMIT, json_value
 from twin.sim.runner import run
 
 TUNING_SEED = 1
@@ -394,3 +394,209 @@ def save(results: dict[str, dict], command: str, path: str | Path) -> None:
     write_gains_file(path, _entries(results, command),
                      header={"method": __doc__.split("\n\n")[1].replace("\n", " "),
                              "tuning_seed": TUNING_SEED})
+
+
+# ------------------------------------------------------------------ per-preset design
+# The deep shaft's own scenarios the per-preset tuning scores every candidate on (built-in
+# scenario names; the command line loads them, twin.io.scenario, and drops their faults):
+# the hoisting cycle of the loaded skip and the full cycle (lowering the empty skip, 12 t
+# loading, hoisting). An emergency stop and the EA mismatch would cost another ~60 % per
+# candidate; they are measured on the result instead (docs/deep_shaft.md).
+PRESET_SCENARIOS = {"deep-shaft": ("deep_shaft_cycle.toml", "deep_shaft_full_cycle.toml")}
+PRESET_DESIGN_BUDGET = 8      # Sobol points per controller (a power of two), plus the start
+SCORING_SEGMENTS = 4          # rope segments per span while scoring (verified at the preset's)
+
+
+@dataclass(frozen=True)
+class PresetCase:
+    """One no-fault run of the per-preset objective: ``params`` (the preset with the
+    scenario's plant overrides) over ``duration_s`` with the scenario's drum ``profile``
+    (None: the parameter set's trapezoid) and ``events``."""
+
+    label: str
+    params: PlantParams
+    duration_s: float
+    profile: Any = None
+    events: tuple = ()
+
+    def at_segments(self, segments: int | None) -> PresetCase:
+        if segments is None:
+            return self
+        return dataclasses.replace(self, params=self.params.replace(rope_segments=segments))
+
+
+class _OutOfBand(Exception):
+    """Raised from a run's chunk hook once |dF|/F_avg exceeds the band: the run would score
+    infinity whatever follows, so it is stopped there (the same score, less compute)."""
+
+
+def _stop_out_of_band(record: Any, k0: int, k1: int) -> None:
+    t = record.tension_n[k0:k1]
+    d_f = np.abs(t[:, 0] - t[:, 1])
+    f_avg = np.abs(t.mean(axis=1))
+    if not np.all((d_f <= REGULATION_LIMIT * f_avg) & (f_avg > 0)):   # NaN, both slack: out
+        raise _OutOfBand
+
+
+def case_max_ratio(name: str, gains: Any, case: PresetCase, seed: int = TUNING_SEED,
+                   early_stop: bool = True) -> float:
+    """max |dF|/F_avg of ``name`` with ``gains`` (used as given: the preset's design) on
+    ``case``; inf if the run diverges or leaves the 10 % band (with ``early_stop`` the run is
+    stopped at the first second that leaves it)."""
+    p = case.params
+    try:
+        r = run(p, build(name, p, gains), [], case.duration_s, seed, profile=case.profile,
+                events=case.events, on_chunk=_stop_out_of_band if early_stop else None,
+                chunk_s=1.0)
+    except (_OutOfBand, SimulationDiverged, ValueError, FloatingPointError):
+        return math.inf
+    m = r.metrics()
+    return m["max_ratio"] if m["within_regulation"] else math.inf
+
+
+@dataclass(frozen=True)
+class PresetObjective:
+    """The per-preset objective (picklable): the worst max |dF|/F_avg over ``cases`` at
+    ``segments`` rope segments per span (None: the preset's); inf out of band or diverged."""
+
+    cases: tuple[PresetCase, ...]
+    segments: int | None = SCORING_SEGMENTS
+
+    def per_case(self, name: str, gains: Any, stop_at_inf: bool = True) -> list[float]:
+        out = []
+        for case in self.cases:
+            out.append(case_max_ratio(name, gains, case.at_segments(self.segments)))
+            if stop_at_inf and not math.isfinite(out[-1]):
+                break                      # the worst is already infinity
+        return out
+
+    def __call__(self, name: str, gains: Any) -> float:
+        return max(self.per_case(name, gains))
+
+
+def mapped_design(name: str, preset: str) -> Any:
+    """The lab design mapped onto ``preset``: the stored lab gains with their tension loop
+    time-scaled by the stored factor (else the frequency-ratio rule) and every gain in newtons
+    scaled by the force ratio of the preset's nominal conveyance (:mod:`twin.gains.scaling`).
+    The centre of the per-preset search box and its starting point."""
+    p = PRESETS[preset]
+    gains = stored_gains(name) or base_gains(name)
+    factor = stored_scale(name, preset)
+    return scaled(name, gains, plant_scale(p) if factor is None else factor, force_scale(p))
+
+
+def centred_candidates(name: str, centre: Any, budget: int,
+                       seed: int = 0) -> list[dict[str, float]]:
+    """``budget`` points of the lab's scrambled Sobol sample (:func:`candidates`, the same
+    unit-cube points for every controller with four tuned gains), mapped into the registry's
+    log box moved to be centred (geometrically) on ``centre``'s values: each gain spans the
+    registry's ratio hi/lo, from centre / sqrt(hi/lo) to centre * sqrt(hi/lo)."""
+    box = space(name)
+    u = qmc.Sobol(d=len(box), scramble=True, seed=seed).random(budget)
+    out = []
+    for row in u:
+        point = {}
+        for x, (path, (lo, hi)) in zip(row, box.items(), strict=True):
+            c = float(get_path(centre, path))
+            if not c > 0:
+                raise ValueError(f"{name}: {path} = {c} cannot centre a log box")
+            half = 0.5 * math.log(hi / lo)
+            point[path] = float(math.exp(math.log(c) + (2.0 * x - 1.0) * half))
+        out.append(point)
+    return out
+
+
+def _evaluate_preset(args: tuple[str, Any, dict, PresetObjective]) -> float:
+    name, centre, point, spec = args
+    return spec(name, with_point(centre, point))
+
+
+def preset_indicator(gains: AfodstGains, case: PresetCase) -> AfodstGains:
+    """AFODST ``gains`` with the fault indicator calibrated the lab's way
+    (:func:`calibrated_indicator`) on the no-fault ``case`` (its params, profile and
+    duration), allocation held at 0.5 during the calibration run."""
+    held = with_indicator(gains, HELD_DEADBAND, gains.indicator_ref)
+    tau = gains.observer.indicator_time_s
+    p = case.params
+    r = run(p, build("afodst", p, held), [], case.duration_s, TUNING_SEED,
+            profile=case.profile, events=case.events)
+    band = float(np.quantile(np.abs(r.telemetry["fault_estimate"][2000:r.samples_done]),
+                             INDICATOR_QUANTILE))
+    return with_indicator(gains, band, MEDIUM_FAULT_FRACTION * tau * band)
+
+
+def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ...],
+                budget: int = PRESET_DESIGN_BUDGET, executor: Executor | None = None,
+                progress: Callable[[int, int], None] | None = None,
+                segments: int | None = SCORING_SEGMENTS,
+                verify: bool = True) -> dict[str, dict[str, Any]]:
+    """Per-preset designs by one procedure for every controller in ``names``: the mapped lab
+    design (:func:`mapped_design`; AFODST's fault indicator calibrated on the first case at
+    the preset's fidelity) is the start and the centre of a ``budget``-point Sobol sample
+    (:func:`centred_candidates`, seed 0 for every controller); each point is scored by
+    :class:`PresetObjective` on ``cases`` at ``segments`` rope segments; the best point wins
+    unless the start scores better. All controllers' candidates run in one map on
+    ``executor`` (a 2-process pool if None). With ``verify``, the winner is re-scored on every
+    case at the preset's own fidelity (``verified_max_ratio``, per case)."""
+    spec = PresetObjective(cases, segments)
+    centres: dict[str, Any] = {}
+    info: dict[str, dict[str, Any]] = {}
+    for name in names:
+        centre = mapped_design(name, preset)
+        info[name] = {}
+        if name == "afodst":
+            centre = preset_indicator(centre, cases[0])
+            info[name] = {"indicator_deadband": centre.observer.indicator_deadband,
+                          "indicator_ref": centre.indicator_ref,
+                          "friction_bound": friction_bound(PRESETS[preset])}
+        centres[name] = centre
+    points = {name: [{}] + centred_candidates(name, centres[name], budget) for name in names}
+    jobs = [(name, centres[name], pt, spec) for name in names for pt in points[name]]
+    scores = _score_all(_evaluate_preset, jobs, executor, progress)
+    out = {}
+    for i, name in enumerate(names):
+        mine = scores[i * (budget + 1):(i + 1) * (budget + 1)]
+        best = int(np.argmin(mine))           # index 0, the start, wins ties
+        point = points[name][best]
+        gains = with_point(centres[name], point)
+        out[name] = {**info[name], "method": "sobol, centred on the mapped lab design",
+                     "objective_max_ratio": mine[best], "start_objective_max_ratio": mine[0],
+                     "budget": budget, "evaluations": budget + 1,
+                     "finite": int(np.isfinite(mine).sum()), "segments": segments,
+                     "cases": [c.label for c in cases], "tuned": point,
+                     "gains": dataclasses.asdict(gains)}
+    if verify:
+        full = PresetObjective(cases, None)
+        vjobs = [(name, centres[name], points_best, full) for name, points_best in
+                 ((n, out[n]["tuned"]) for n in names)]
+        ex = executor or process_pool(2)
+        try:
+            verified = list(ex.map(_verify_preset, vjobs))
+        finally:
+            if executor is None:
+                ex.shutdown()
+        for name, per in zip(names, verified, strict=True):
+            out[name]["verified_max_ratio"] = per
+            out[name]["verified_segments"] = PRESETS[preset].rope_segments
+    return out
+
+
+def _verify_preset(args: tuple[str, Any, dict, PresetObjective]) -> list[float]:
+    name, centre, point, spec = args
+    return spec.per_case(name, with_point(centre, point), stop_at_inf=False)
+
+
+def save_preset_designs(preset: str, results: dict[str, dict], command: str,
+                        path: str | Path) -> None:
+    """Store per-preset designs under ``presets.<preset>.<name>.design`` in the gains file
+    ``path`` (merged: the scale entries there, the design's centre, are kept), each with the
+    ``command`` that reproduces it. ``default_gains`` uses a stored design as given."""
+    write_gains_file(path, {}, presets={preset: {
+        name: {"design": {**{k: _json_tree(v) for k, v in res.items()}, "command": command}}
+        for name, res in results.items()}})
+
+
+def _json_tree(v: Any) -> Any:
+    if isinstance(v, list):
+        return [_json_tree(x) for x in v]
+    return json_value(v)

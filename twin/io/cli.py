@@ -173,7 +173,19 @@ def build_parser() -> argparse.ArgumentParser:
                     help="gains file to write or update (for run --gains; default "
                          "%(default)s in the working directory)")
     tu.add_argument("--preset", choices=("lab", "deep-shaft"), default="lab",
-                    help="lab: tune the gains; other: tune the scale of the lab gains")
+                    help="lab: tune the gains; other: the per-preset design around the "
+                         "mapped lab gains, scored on the preset's own cycles")
+    tu.add_argument("--scale-only", action="store_true",
+                    help="with --preset other than lab: only tune the time scale that maps "
+                         "the lab gains (the design's centre) on the no-fault cycle")
+    tu.add_argument("--no-verify", action="store_true",
+                    help="with --preset other than lab: do not re-score the winners at the "
+                         "preset's own rope fidelity")
+    tu.add_argument("--workers", type=int, default=2, metavar="N",
+                    help="with --preset other than lab: worker processes (default 2)")
+    tu.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                    help="with --preset other than lab: run the candidates on this Dask "
+                         "scheduler (tcp://HOST:PORT, or local-cluster)")
     tu.add_argument("--indicator-only", action="store_true",
                     help="with --preset other than lab: only calibrate AFODST's fault "
                          "indicator on the preset's no-fault cycle, at the stored scale")
@@ -533,6 +545,46 @@ def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenari
 MAX_TUNING_BUDGET = 100_000     # rollouts per controller (the stored gains used 64)
 
 
+def preset_cases(preset: str) -> tuple[tuning.PresetCase, ...]:
+    """The per-preset objective's runs: the preset's built-in scenarios
+    (tuning.PRESET_SCENARIOS) without their faults."""
+    out = []
+    for name in tuning.PRESET_SCENARIOS[preset]:
+        sc = load_scenario(Path(name).stem)
+        sc.validate()
+        p = sc.params()
+        out.append(tuning.PresetCase(Path(name).stem, p, sc.duration, sc.profile_obj(p),
+                                     tuple(sc.events)))
+    return tuple(out)
+
+
+def _tune_preset_design(args: argparse.Namespace, names: tuple[str, ...], budget: int,
+                        output: Path) -> int:
+    """``tune --preset NAME``: tuning.tune_preset on the preset's own cycles."""
+    human, note = _human(args), _stderr(args)
+    cases = preset_cases(args.preset)
+    with make_executor(args.scheduler, args.workers) as ex, \
+            _bar(args, total=len(names) * (budget + 1), desc=f"design {args.preset}") as bar:
+        results = tuning.tune_preset(names, args.preset, cases, budget, executor=ex,
+                                     progress=lambda i, n, b=bar: b.update(i - b.n),
+                                     verify=not args.no_verify)
+    for name, res in results.items():
+        verified = ("" if args.no_verify else f"; at {res['verified_segments']} segments: "
+                    + ", ".join(f"{100 * v:.2f} %" for v in res["verified_max_ratio"]))
+        human(f"{name}: worst max |dF|/F_avg {100 * res['objective_max_ratio']:.2f} % at "
+              f"{res['segments']} segments (start {100 * res['start_objective_max_ratio']:.2f}"
+              f" %), {res['finite']}/{res['evaluations']} in band{verified}; tuned "
+              f"{res['tuned']}")
+    if not args.dry_run:
+        command = (f"hoist-twin tune --preset {args.preset} --controller {args.controller} "
+                   f"--budget {budget}" + (" --no-verify" if args.no_verify else ""))
+        tuning.save_preset_designs(args.preset, results, command, output)
+        note(f"wrote {output}")
+    if args.json:
+        outputs.write_json({"preset": args.preset, "designs": results}, args.json)
+    return 0
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     names = registry.tuned_names() if args.controller == "all" else (args.controller,)
     output = Path(args.output)
@@ -542,6 +594,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise BadInput("--budget", f"must be in [1, {MAX_TUNING_BUDGET}] rollouts (got "
                                    f"{budget})")
     human, note = _human(args), _stderr(args)
+    if args.scale_only and args.preset == "lab":
+        raise BadInput("--scale-only", "needs --preset other than lab")
+    if args.scale_only and args.indicator_only:
+        raise BadInput("--scale-only", "and --indicator-only exclude each other")
     if args.indicator_only and args.preset == "lab":
         raise BadInput("--indicator-only", "needs --preset other than lab (the lab's "
                                            "indicator is calibrated with its gains)")
@@ -549,11 +605,14 @@ def cmd_tune(args: argparse.Namespace) -> int:
         for flag, given in (("--robust", args.robust), ("--scenarios", args.scenarios),
                             ("--objective", args.objective != "rms")):
             if given:
-                raise BadInput(flag, f"applies to lab tuning; --preset {args.preset} tunes the "
-                                     "scale of the lab gains on the no-fault cycle")
+                raise BadInput(flag, f"applies to lab tuning; --preset {args.preset} scores "
+                                     "on the preset's own no-fault cycles")
         if args.indicator_only and args.controller not in ("afodst", "all"):
             raise BadInput("--indicator-only", "calibrates AFODST's fault indicator: use "
                                                "--controller afodst")
+        if not (args.indicator_only or args.scale_only):
+            return _tune_preset_design(args, names, budget if args.budget is not None
+                                       else tuning.PRESET_DESIGN_BUDGET, output)
         scales = {}
         for name in ("afodst",) if args.indicator_only else names:
             res = {}
@@ -574,7 +633,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if not args.dry_run:
             command = (f"hoist-twin tune --preset {args.preset} --controller afodst "
                        "--indicator-only" if args.indicator_only else
-                       f"hoist-twin tune --preset {args.preset} --controller "
+                       f"hoist-twin tune --preset {args.preset} --scale-only --controller "
                        f"{args.controller} --budget {budget}")
             tuning.save_preset_scale(args.preset, scales, command, output,
                                      "indicator_command" if args.indicator_only else "command")
