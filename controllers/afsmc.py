@@ -6,6 +6,7 @@ Tension loop, E1 = dF - F_ref:
     phi(s) = fuzzy smooth switch: three rules (negative, zero, positive) on s / s_b with
              Gaussian sets, centre-average defuzzification -> a smooth sgn in [-1, 1]
     Khat' = gamma |s| - eta Khat, Khat >= 0               (adaptive switching gain, leaky)
+    with switch_gain_ratio r > 0: eta = phi'(0) gamma / (r K_af)   (the leak designed, below)
     v = K_af s + Khat phi(s)                              (rad/s)
     omega_ref(1) = -v, omega_ref(2) = +v
 Speed loops (per EMA): i = ff + K_vf e + K_if integral(e) + K_df de/dt, e = omega_ref - omega,
@@ -13,6 +14,16 @@ ff = z_bc z_gb F_ema / K_t (the same load feedforward the other controllers get)
 is clamped while the current saturates.
 The paper's gains (K_af, K_vf, K_df, sigma, gamma, eta) name the same roles; their printed
 values lost their exponent signs, so the twin's are tuned (controllers/tuned_gains.json).
+
+The leak (sigma-modification) is what bounds Khat: |s| has no sign, so a persistent tension
+error (a load change, the rope-length drift of the groove mismatch) ratchets Khat up, at most
+to gamma |s| / eta. Inside the boundary layer the switching term is a linear gain
+Khat phi'(0) / s_b on s, so Khat's bound is a bound on the loop gain it adds: with
+``switch_gain_ratio`` r > 0 the leak is set to eta = phi'(0) gamma / (r K_af), which holds
+that added gain at or below r K_af for errors inside the layer (|s| <= s_b). 0 (the lab's)
+keeps ``eta`` as given. Measured on the deep shaft (docs/deep_shaft.md): the time-scaled lab
+leak (6.5e-4 1/s, 1540 s, longer than a cycle) let Khat grow to ~1200 rad/s over the full
+cycle and the loop went unstable at a long-rope mode while lowering.
 """
 
 from __future__ import annotations
@@ -38,6 +49,7 @@ class AfsmcGains:
     speed_integral_ratio: float = 0.2  # K_if = ratio * w * K_vf
     speed_derivative_s: float = 0.0   # K_df = this * K_vf
     f_ref_n: float = 0.0
+    switch_gain_ratio: float = 0.0    # r: > 0 sets eta = phi'(0) gamma / (r K_af); 0: eta
 
 
 def fuzzy_switch(x: float) -> float:
@@ -45,6 +57,10 @@ def fuzzy_switch(x: float) -> float:
     x = min(max(x, -1.0), 1.0)
     w = [math.exp(-2.0 * (x - c) ** 2) for c in _SET]
     return (w[2] - w[0]) / (w[0] + w[1] + w[2])
+
+
+# d fuzzy_switch / dx at 0: 8 e^-2 / (1 + 2 e^-2) (the Gaussians' slopes at the centre)
+SWITCH_SLOPE = 8.0 * math.exp(-2.0) / (1.0 + 2.0 * math.exp(-2.0))
 
 
 class AfsmcControl:
@@ -59,6 +75,10 @@ class AfsmcControl:
         self.kp = model.motor_inertia_kg_m2 * w / model.torque_constant_n_m_a
         self.ki = g.speed_integral_ratio * w * self.kp
         self.kd = g.speed_derivative_s * self.kp
+        if g.switch_gain_ratio < 0:
+            raise ValueError(f"switch_gain_ratio must be >= 0 (got {g.switch_gain_ratio})")
+        self.eta = (SWITCH_SLOPE * g.gamma / (g.switch_gain_ratio * g.k_af)
+                    if g.switch_gain_ratio > 0 else g.eta)        # 1/s
         self.telemetry: dict[str, float | np.ndarray] = {}
         self.reset()
 
@@ -75,7 +95,7 @@ class AfsmcControl:
         self.int_e1 += e1 * ts
         s = e1 + g.surface_lambda * self.int_e1
         phi = fuzzy_switch(s / g.boundary_n)
-        self.k_hat = max(0.0, self.k_hat + ts * (g.gamma * abs(s) - g.eta * self.k_hat))
+        self.k_hat = max(0.0, self.k_hat + ts * (g.gamma * abs(s) - self.eta * self.k_hat))
         v = g.k_af * s + self.k_hat * phi
         lim, ff = m.current_limit_a, m.transmission_m_rad / m.torque_constant_n_m_a
         speed, force = y.motor_speed_rad_s.tolist(), y.ema_force_n.tolist()

@@ -46,6 +46,9 @@ class ControllerSpec:
     plant's force scale, the ratio of the conveyance weights that the load cells carry: the
     10 % band is relative to that weight, so a boundary layer of 0.5 N on the lab would be a
     relay on a plant whose tension differences are kilonewtons.
+    ``preset_design``: gain path -> value set in the mapped lab design that a per-preset
+    design starts from (``twin.gains.tuning.mapped_design``): a design rule the lab gains do
+    not use, with its reason at the registration.
     ``tuned``: whether stored tuned gains exist for it (``none`` has no gains)."""
 
     name: str
@@ -54,6 +57,7 @@ class ControllerSpec:
     search_space: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     tension_loop_powers: Mapping[str, int] = field(default_factory=dict)
     force_gains: tuple[str, ...] = ()
+    preset_design: Mapping[str, Any] = field(default_factory=dict)
     summary: str = ""
 
     @property
@@ -154,6 +158,10 @@ register(ControllerSpec(
                   "gamma": (0.1, 100.0), "speed_bandwidth_hz": (10.0, 150.0)},
     tension_loop_powers={"k_af": 1, "surface_lambda": 1, "gamma": 2, "eta": 1},
     force_gains=("boundary_n", "f_ref_n"),
+    # the leak bounds the switching gain Khat (controllers/afsmc.py): the time-scaled lab leak
+    # (1540 s on the deep shaft) does not within a cycle, and the full cycle's loading
+    # ratchets Khat up until a long-rope mode goes unstable (docs/deep_shaft.md)
+    preset_design={"switch_gain_ratio": 1.0},
     summary="the paper's baseline: adaptive fuzzy sliding mode, PID speed loops"))
 register(ControllerSpec(
     "afodst", AfodstControl, AfodstGains,

@@ -477,12 +477,14 @@ class PresetObjective:
 def mapped_design(name: str, preset: str) -> Any:
     """The lab design mapped onto ``preset``: the stored lab gains with their tension loop
     time-scaled by the stored factor (else the frequency-ratio rule) and every gain in newtons
-    scaled by the force ratio of the preset's nominal conveyance (:mod:`twin.gains.scaling`).
-    The centre of the per-preset search box and its starting point."""
+    scaled by the force ratio of the preset's nominal conveyance (:mod:`twin.gains.scaling`),
+    with the registry's ``preset_design`` rules applied (AFSMC's designed leak). The centre
+    of the per-preset search box and its starting point."""
     p = PRESETS[preset]
     gains = stored_gains(name) or base_gains(name)
     factor = stored_scale(name, preset)
-    return scaled(name, gains, plant_scale(p) if factor is None else factor, force_scale(p))
+    gains = scaled(name, gains, plant_scale(p) if factor is None else factor, force_scale(p))
+    return with_point(gains, dict(registry.get(name).preset_design))
 
 
 def centred_candidates(name: str, centre: Any, budget: int,
