@@ -26,10 +26,13 @@ def test_stored_indicators_sit_just_above_each_presets_friction_bound():
     lab_ratio = lab.observer.indicator_deadband / friction_bound(twin.preset("lab"))
     deep_ratio = deep.observer.indicator_deadband / friction_bound(DEEP)
     assert 1.0 <= lab_ratio < 1.01 and 1.0 <= deep_ratio < 1.25
-    band, ref = stored_indicator("deep-shaft")
-    assert deep.observer.indicator_deadband == band and deep.indicator_ref == ref
+    band, ref = stored_indicator("deep-shaft")        # the scale mapping's calibration
     tau = deep.observer.indicator_time_s
     assert ref == pytest.approx(MEDIUM_FAULT_FRACTION * tau * band)
+    assert 1.0 <= band / friction_bound(DEEP) < 1.25
+    # the stored deep-shaft design (tune --preset) carries its own, calibrated the same way
+    assert deep.indicator_ref == pytest.approx(MEDIUM_FAULT_FRACTION * tau
+                                               * deep.observer.indicator_deadband)
     assert deep.compensation == lab.compensation == "efficiency"
 
 
@@ -41,10 +44,20 @@ def deep_runs():
 
 
 def test_mu_stays_at_half_without_a_fault(deep_runs):
+    """The dead band is the 99.9 % quantile of the healthy residual, so a healthy run may
+    cross it in rare samples (the deep-shaft design: 3 of 8000, by 1 %); mu is the equal split
+    to round-off until the first crossing and moves by no more than 1e-4 after it."""
     r = deep_runs["healthy"]
-    mu = r.telemetry["allocation_mu"][: r.samples_done]
-    assert np.abs(mu - 0.5).max() < 1e-9          # exactly the equal split, to round-off
-    assert np.all(r.telemetry["efficiency_estimate"][: r.samples_done] == 1.0)
+    n = r.samples_done
+    mu = r.telemetry["allocation_mu"][:n].ravel()
+    band = make_controller("afodst", DEEP).g.observer.indicator_deadband
+    over = (np.abs(r.telemetry["fault_estimate"][:n]) > band).any(axis=1)
+    assert over.mean() <= 1e-3
+    first = int(np.argmax(over)) if over.any() else n
+    assert np.abs(mu[:first] - 0.5).max() < 1e-9  # exactly the equal split, to round-off
+    assert np.abs(mu - 0.5).max() < 1e-4
+    eta = r.telemetry["efficiency_estimate"][:n]
+    assert np.all(eta[:first] == 1.0) and np.all(eta > 0.99)   # healthy reads healthy
     assert r.metrics()["within_regulation"]
 
 

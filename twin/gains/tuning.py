@@ -46,7 +46,7 @@ from scipy.stats import qmc
 from controllers import AfodstGains, registry
 from controllers.lmi import observer_matrix, solve_observer_lmi
 from twin.errors import SimulationDiverged
-from twin.gains.factory import default_gains, with_indicator
+from twin.gains.factory import with_indicator
 from twin.gains.scaling import force_scale, get_path, plant_scale, scaled, with_point
 from twin.gains.store import stored_gains, stored_scale, write_gains_file
 from twin.plant.faults import Fault
@@ -356,13 +356,14 @@ def calibrate_preset_indicator(preset: str, scale: float | None = None,
     """AFODST's fault indicator calibrated on ``preset`` the way the lab's is
     (:func:`calibrated_indicator`: the INDICATOR_QUANTILE of the healthy |f_hat_2| after the
     first 2 s, and MEDIUM_FAULT_FRACTION of it held for the indicator time), on the preset's
-    own no-fault hoisting cycle (:func:`hoist_cycle_s`, tuning seed) with the stored gains at
-    tension-loop ``scale`` (default: the stored scale). The calibration run holds the
+    own no-fault hoisting cycle (:func:`hoist_cycle_s`, tuning seed) with the stored lab gains
+    mapped at tension-loop ``scale`` (default: the stored scale; not the per-preset design,
+    which carries its own calibration). The calibration run holds the
     allocation at 0.5 (dead band disabled), so it uses no fault information and does not
     depend on an earlier calibration; with mu = 0.5 and eta_hat = 1 every compensation rule
     weights -f_hat fully."""
     p = PRESETS[preset]
-    g = (default_gains("afodst", p) if scale is None else
+    g = (mapped_design("afodst", preset) if scale is None else
          scaled("afodst", stored_gains("afodst") or base_gains("afodst"), scale,
                 force_scale(p)))
     held = with_indicator(g, HELD_DEADBAND, g.indicator_ref)
@@ -537,7 +538,9 @@ def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ..
     the preset's fidelity) is the start and the centre of a ``budget``-point Sobol sample
     (:func:`centred_candidates`, seed 0 for every controller); each point is scored by
     :class:`PresetObjective` on ``cases`` at ``segments`` rope segments; the best point wins
-    unless the start scores better. All controllers' candidates run in one map on
+    unless the start scores better (AFODST's winner then gets its indicator calibrated again,
+    on itself; the score is the search's, with the start's band). All controllers'
+    candidates run in one map on
     ``executor`` (a 2-process pool if None). With ``verify``, the winner is re-scored on every
     case at the preset's own fidelity (``verified_max_ratio``, per case)."""
     spec = PresetObjective(cases, segments)
@@ -561,6 +564,13 @@ def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ..
         best = int(np.argmin(mine))           # index 0, the start, wins ties
         point = points[name][best]
         gains = with_point(centres[name], point)
+        if name == "afodst" and point:
+            # the band is a quantile of the healthy residual of the controller that runs: the
+            # winner's (the start's band grazed it without a fault, docs/deep_shaft.md)
+            info[name]["start_indicator_deadband"] = info[name]["indicator_deadband"]
+            gains = preset_indicator(gains, cases[0])
+            info[name]["indicator_deadband"] = gains.observer.indicator_deadband
+            info[name]["indicator_ref"] = gains.indicator_ref
         out[name] = {**info[name], "method": "sobol, centred on the mapped lab design",
                      "objective_max_ratio": mine[best], "start_objective_max_ratio": mine[0],
                      "budget": budget, "evaluations": budget + 1,
