@@ -541,8 +541,8 @@ def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ..
     unless the start scores better (AFODST's winner then gets its indicator calibrated again,
     on itself; the score is the search's, with the start's band). All controllers'
     candidates run in one map on
-    ``executor`` (a 2-process pool if None). With ``verify``, the winner is re-scored on every
-    case at the preset's own fidelity (``verified_max_ratio``, per case)."""
+    ``executor`` (a 2-process pool if None). With ``verify``, the stored gains are re-scored on
+    every case at the preset's own fidelity (``verified_max_ratio``, per case)."""
     spec = PresetObjective(cases, segments)
     centres: dict[str, Any] = {}
     info: dict[str, dict[str, Any]] = {}
@@ -558,7 +558,7 @@ def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ..
     points = {name: [{}] + centred_candidates(name, centres[name], budget) for name in names}
     jobs = [(name, centres[name], pt, spec) for name in names for pt in points[name]]
     scores = _score_all(_evaluate_preset, jobs, executor, progress)
-    out = {}
+    out, finals = {}, {}
     for i, name in enumerate(names):
         mine = scores[i * (budget + 1):(i + 1) * (budget + 1)]
         best = int(np.argmin(mine))           # index 0, the start, wins ties
@@ -571,6 +571,7 @@ def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ..
             gains = preset_indicator(gains, cases[0])
             info[name]["indicator_deadband"] = gains.observer.indicator_deadband
             info[name]["indicator_ref"] = gains.indicator_ref
+        finals[name] = gains
         out[name] = {**info[name], "method": "sobol, centred on the mapped lab design",
                      "objective_max_ratio": mine[best], "start_objective_max_ratio": mine[0],
                      "budget": budget, "evaluations": budget + 1,
@@ -579,8 +580,7 @@ def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ..
                      "gains": dataclasses.asdict(gains)}
     if verify:
         full = PresetObjective(cases, None)
-        vjobs = [(name, centres[name], points_best, full) for name, points_best in
-                 ((n, out[n]["tuned"]) for n in names)]
+        vjobs = [(name, finals[name], {}, full) for name in names]     # the stored gains
         ex = executor or process_pool(2)
         try:
             verified = list(ex.map(_verify_preset, vjobs))
