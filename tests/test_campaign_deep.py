@@ -206,3 +206,13 @@ def test_one_real_deep_shaft_case(tmp_path, capsys):
     assert "short_load" in capsys.readouterr().out
     assert main(argv) == 0                                  # resumed: nothing run again
     assert "0 run" in capsys.readouterr().out
+
+
+def test_an_operation_on_the_lab_takes_the_lab_defaults(tmp_path):
+    op = tmp_path / "lab_trip.toml"
+    op.write_text('preset = "lab"\nduration = 6.0\n')
+    spec = spec_from_args(build_parser().parse_args(
+        ["campaign", "--operations", str(op), "--onsets", "1,4"]))
+    assert spec.preset == "lab" and spec.window_s == campaign.DEFAULT_WINDOW_S
+    assert spec.magnitudes == campaign.DEFAULT_MAGNITUDES
+    assert [(o.name, o.onsets_s) for o in spec.operations] == [("lab_trip", (1.0, 4.0))]

@@ -680,7 +680,7 @@ def add_campaign_parser(subparsers: Any) -> argparse.ArgumentParser:
                                          "skip_mass_kg (default %(default)s)")
     ca.add_argument("--window", type=float, metavar="S",
                     help=f"fault window length, s (default {DEFAULT_WINDOW_S:g}; "
-                         f"{DEEP_WINDOW_S:g} with operations)")
+                         f"{DEEP_WINDOW_S:g} with deep-shaft operations)")
     ca.add_argument("--duration", type=float, metavar="S",
                     help=f"run length, s (default {DEFAULT_DURATION_S:g}); operations run "
                          "for their own")
@@ -808,7 +808,7 @@ def spec_from_args(args: argparse.Namespace) -> CampaignSpec:
     kinds = _names("--kinds", args.kinds)
     operations = _operations(args)
     preset = args.preset or (operations[0].params.preset_name if operations else "lab")
-    deep = bool(operations)
+    deep = bool(operations) and preset == "deep-shaft"     # the deep-shaft defaults
     window = args.window if args.window is not None else \
         DEEP_WINDOW_S if deep else DEFAULT_WINDOW_S
     spec = CampaignSpec(
@@ -819,7 +819,7 @@ def spec_from_args(args: argparse.Namespace) -> CampaignSpec:
         sides=_names("--sides", args.sides),
         magnitudes=_magnitudes(args.magnitudes, kinds,
                                DEEP_MAGNITUDES if deep else DEFAULT_MAGNITUDES),
-        onsets_s=DEFAULT_ONSETS if args.onsets is None or deep else
+        onsets_s=DEFAULT_ONSETS if args.onsets is None or operations else
         _numbers("--onsets", args.onsets),
         loads=_numbers("--loads", args.loads), operations=operations)
     spec.validate()

@@ -76,9 +76,9 @@ DEFAULT_CSV = "campaign.csv"
 # scenarios below, each with the fault onsets (s) that put a window in one of its phases. The
 # default runs one phase of each of two operations: the loaded hoisting cycle with the fault
 # in its acceleration (the longest rope, the highest tensions, the bounce mode excited) and
-# the loading at the bottom with the fault while the ore flows; 84 cases, ~24 min on one
-# worker (docs/campaign.md; a 100 s hoisting case costs 24-31 s of CPU, a 25 s loading case
-# ~7 s). ``--phases all`` is the larger grid (the lowering cycle with its loading included).
+# the loading at the bottom with the fault while the ore flows; 84 cases, 24 min on one
+# worker (docs/campaign.md; a 100 s hoisting case took 21-39 s of wall time, a 25 s loading
+# case 4-9 s). ``--phases all`` and ``--operations`` with deep_shaft_lower make larger grids.
 DEEP_PHASES: dict[str, dict[str, float]] = {
     # trapezoid: accelerate 0.5-18.5 s, cruise to 78.3 s, decelerate to 96.3 s (100 s run)
     "deep_shaft_hoist": {"acceleration": 8.0, "cruise": 40.0, "deceleration": 80.0},
@@ -90,7 +90,6 @@ DEEP_PHASES: dict[str, dict[str, float]] = {
 }
 PHASES = ("acceleration", "cruise", "deceleration", "loading")
 DEEP_DEFAULT_PHASES = {"deep_shaft_hoist": ("acceleration",), "deep_shaft_load": ("loading",)}
-DEEP_OPERATIONS = tuple(DEEP_DEFAULT_PHASES)
 # 10 s windows: ~3 periods of the 0.29 Hz bounce mode, over half of an 18-20 s acceleration
 # or deceleration, the whole 10 s loading (the lab's 1.5 s is 1/8 of its 12 s run).
 DEEP_WINDOW_S = 10.0
@@ -262,10 +261,13 @@ class CampaignSpec:
                                              registry.is_import_path(v)):
                     raise BadInput(flag, f"{v!r} is not one of {', '.join(allowed)}")
         for op in self.operations:
-            if not op.name or "|" in op.name or op.params.preset_name != self.preset:
-                raise BadInput("--operations", f"operation {op.name!r}: a name without '|', "
-                                               f"on the {self.preset} preset (it is on "
-                                               f"{op.params.preset_name})")
+            if not op.name or "|" in op.name:
+                raise BadInput("--operations", f"operation {op.name!r}: needs a name without "
+                                               "'|'")
+            if op.params.preset_name != self.preset:
+                raise BadInput("--operations", f"operation {op.name} is on the "
+                                               f"{op.params.preset_name} preset, not "
+                                               f"{self.preset}")
         for op in self.operations or (None,):
             duration = self.duration_s if op is None else op.duration_s
             run_name = "" if op is None else f" of {op.name}"
