@@ -1,7 +1,8 @@
 """The deep-shaft hoisting cycle of `scenarios/deep_shaft_cycle.toml` (right EMA at 40 % torque
 from 40 s to 55 s) for each controller, as one figure: `python docs/deep_shaft/cycle_figure.py
 [OUT.png]` (default docs/deep_shaft/cycle.png; ~30 s of wall time per controller). Prints the
-table rows of docs/deep_shaft.md: tension-loop scale, max abs dF, rms, max dF/F_avg, in band,
+table rows of docs/deep_shaft.md: the gains (the per-preset design of `tune --preset`, or the
+lab gains at their stored tension-loop scale), max abs dF, rms, max dF/F_avg, in band,
 wall time of the stepping."""
 
 import sys
@@ -12,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from twin import make_controller, simulate  # noqa: E402
-from twin.gains.store import stored_scale  # noqa: E402
+from twin.gains.store import stored_design, stored_scale  # noqa: E402
 from twin.io.scenario import load  # noqa: E402
 
 
@@ -27,7 +28,8 @@ def main(out: str = "docs/deep_shaft/cycle.png") -> None:
         t, tn = r.time_s, r.tension_n
         d_f = tn[:, 0] - tn[:, 1]
         label = f"{name}: max {m['max_ratio']:.2%}"
-        scale = "-" if name == "none" else f"{stored_scale(name, sc.preset):.4f}"
+        scale = "-" if name == "none" else "design" if stored_design(name, sc.preset) \
+            is not None else f"scale {stored_scale(name, sc.preset):.4f}"
         print(f"| {name} | {scale} | {m['max_abs_n']:,.0f} | {m['rms_n']:,.0f} | "
               f"{m['max_ratio']:.2%} | {'yes' if m['within_regulation'] else 'no'} | "
               f"{r.wall_s:.1f} s |".replace(",", " "))
