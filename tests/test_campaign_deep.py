@@ -153,6 +153,20 @@ def test_bad_operation_flags_exit_2_naming_the_flag(flags, flag, tmp_path, capsy
     assert not (tmp_path / "c.csv").exists()
 
 
+def test_an_operations_error_names_the_flag_and_what_is_wrong_inside(tmp_path, capsys):
+    """A missing operation is --operations' error only (not a --scenario one); a bad key
+    inside an operation file keeps the key's name after the flag's."""
+    assert main(["campaign", "--csv", str(tmp_path / "c.csv"), "--operations", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hoist-twin campaign: --operations: nope: no file") and \
+        "--scenario" not in err, err
+    bad = tmp_path / "bad.toml"
+    bad.write_text('preset = "deep-shaft"\n[plant_overrides]\nbogus = 1.0\n')
+    assert main(["campaign", "--csv", str(tmp_path / "c.csv"), "--operations", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"--operations: {bad}: plant_overrides.bogus: unknown parameter" in err, err
+
+
 def test_deep_shaft_defaults():
     args = build_parser().parse_args(["campaign", "--preset", "deep-shaft"])
     spec = spec_from_args(args)

@@ -807,7 +807,9 @@ def _operation(text: str, preset: str | None) -> tuple[Operation, Scenario]:
         sc = load_scenario(path)
         sc.validate()
     except BadInput as e:
-        raise BadInput("--operations", f"{text}: {e}") from None
+        # a file that is not there is this flag's error; a bad key inside one keeps its name
+        detail = str(e).removeprefix("--scenario: ") if e.field == "--scenario" else str(e)
+        raise BadInput("--operations", f"{text}: {detail}") from None
     if sc.faults or sc.condition is not None:
         raise BadInput("--operations", f"{text} has faults (an operation is a scenario "
                                        "without faults or condition: the campaign adds them)")
