@@ -163,10 +163,11 @@ MEDIUM_FAULT_FRACTION = 0.1      # a 'medium' fault: an excess of 10 % of the ba
 HELD_DEADBAND = 1e30
 
 
-def calibrated_indicator(gains: AfodstGains, p: PlantParams,
-                         duration_s: float = 12.0) -> AfodstGains:
+def calibrated_indicator(gains: AfodstGains, p: PlantParams, duration_s: float = 12.0,
+                         profile: Any = None, events: tuple = ()) -> AfodstGains:
     """``gains`` with the fault indicator calibrated on a condition-1 run of ``duration_s``
-    (tuning seed, after the first 2 s; no fault information): the dead band is the
+    (tuning seed, after the first 2 s; no fault information; the drum ``profile`` and
+    ``events`` of a scenario, default the parameter set's trapezoid): the dead band is the
     INDICATOR_QUANTILE of both EMAs' |f_hat_2| (the drivetrain friction bound, see
     controllers/observer.py) and the
     allocation's 'medium' level is MEDIUM_FAULT_FRACTION of the band integrated over the
@@ -175,11 +176,10 @@ def calibrated_indicator(gains: AfodstGains, p: PlantParams,
     tau = gains.observer.indicator_time_s
     if not tau > 0:
         raise ValueError("the calibrated indicator needs indicator_time_s > 0")
-    r = run(p, build("afodst", p, gains), [], duration_s, TUNING_SEED)
+    r = run(p, build("afodst", p, gains), [], duration_s, TUNING_SEED, profile=profile,
+            events=events)
     band = float(np.quantile(np.abs(r.telemetry["fault_estimate"][2000:]), INDICATOR_QUANTILE))
-    observer = dataclasses.replace(gains.observer, indicator_deadband=band)
-    return dataclasses.replace(gains, observer=observer,
-                               indicator_ref=MEDIUM_FAULT_FRACTION * tau * band)
+    return with_indicator(gains, band, MEDIUM_FAULT_FRACTION * tau * band)
 
 
 def _evaluate(args: tuple[str, Any, dict, Objective]) -> float:
@@ -519,13 +519,7 @@ def preset_indicator(gains: AfodstGains, case: PresetCase) -> AfodstGains:
     (:func:`calibrated_indicator`) on the no-fault ``case`` (its params, profile and
     duration), allocation held at 0.5 during the calibration run."""
     held = with_indicator(gains, HELD_DEADBAND, gains.indicator_ref)
-    tau = gains.observer.indicator_time_s
-    p = case.params
-    r = run(p, build("afodst", p, held), [], case.duration_s, TUNING_SEED,
-            profile=case.profile, events=case.events)
-    band = float(np.quantile(np.abs(r.telemetry["fault_estimate"][2000:r.samples_done]),
-                             INDICATOR_QUANTILE))
-    return with_indicator(gains, band, MEDIUM_FAULT_FRACTION * tau * band)
+    return calibrated_indicator(held, case.params, case.duration_s, case.profile, case.events)
 
 
 def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ...],
