@@ -58,14 +58,20 @@ def test_package_data_ships(installed):
     code = ("import json; from twin.gains import store; from twin.io.scenario import "
             "builtin_scenarios; from importlib import resources; "
             "print(json.dumps([store.stored_controllers(), "
-            "sorted(builtin_scenarios()), sorted(p.name for p in "
-            "resources.files('twin').joinpath('models').iterdir())]))")
+            "sorted(builtin_scenarios())] + [sorted(p.name for p in "
+            "resources.files('twin').joinpath(d).iterdir()) for d in ('models', "
+            "'scenarios')]))")
     out = subprocess.run([str(venv / "bin" / "python"), "-c", code], cwd=work, env=env,
                          capture_output=True, text=True, check=True)
-    gains, scenarios, models = json.loads(out.stdout)
+    gains, scenarios, models, scenario_files = json.loads(out.stdout)
     assert gains == ["afodst", "afsmc", "pid"]
     assert scenarios == sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
     assert set(models) >= {p.name for p in (ROOT / "models").glob("*.xml")}
+    # every file of the two folders twin/models and twin/scenarios link to ships, whatever
+    # its extension (package data names the folders, not file types)
+    assert set(models) >= {p.name for p in (ROOT / "models").iterdir() if p.is_file()}
+    assert set(scenario_files) >= {p.name for p in (ROOT / "scenarios").iterdir()
+                                   if p.is_file()}
     run = subprocess.run([str(venv / "bin" / "hoist-twin"), "run", "--scenario",
                           "lab_condition4_stuck", "--duration", "4.5", "--json", "-"],
                          cwd=work, env=env, capture_output=True, text=True)
