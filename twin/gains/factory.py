@@ -34,13 +34,20 @@ def default_gains(name: str, p: PlantParams) -> Any | None:
         design = stored_design(name, p.preset_name)
         if design is not None:
             return design
-        factor = stored_scale(name, p.preset_name)
-        gains = scaled(name, gains, factor if factor is not None else plant_scale(p),
-                       force_scale(p))
+        gains = preset_mapped(name, gains, p)
         indicator = stored_indicator(p.preset_name) if name == "afodst" else None
         if indicator is not None:
             gains = with_indicator(gains, *indicator)
     return gains
+
+
+def preset_mapped(name: str, gains: Any, p: PlantParams) -> Any:
+    """Lab ``gains`` of ``name`` mapped onto ``p``'s preset (:mod:`twin.gains.scaling`): the
+    tension loop time-scaled by the stored factor (else the frequency-ratio rule), the gains
+    in newtons by the ratio of the conveyance weights."""
+    factor = stored_scale(name, p.preset_name)
+    return scaled(name, gains, factor if factor is not None else plant_scale(p),
+                  force_scale(p))
 
 
 def with_indicator(gains: Any, deadband: float, ref: float) -> Any:

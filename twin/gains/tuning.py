@@ -46,9 +46,9 @@ from scipy.stats import qmc
 from controllers import AfodstGains, registry
 from controllers.lmi import observer_matrix, solve_observer_lmi
 from twin.errors import SimulationDiverged
-from twin.gains.factory import with_indicator
+from twin.gains.factory import preset_mapped, with_indicator
 from twin.gains.scaling import force_scale, get_path, plant_scale, scaled, with_point
-from twin.gains.store import stored_gains, stored_scale, write_gains_file
+from twin.gains.store import stored_gains, write_gains_file
 from twin.plant.faults import Fault
 from twin.plant.params import PRESETS, PlantParams, design_model
 from twin.plant.profile import hoist_distance
@@ -481,10 +481,7 @@ def mapped_design(name: str, preset: str) -> Any:
     scaled by the force ratio of the preset's nominal conveyance (:mod:`twin.gains.scaling`),
     with the registry's ``preset_design`` rules applied (AFSMC's designed leak). The centre
     of the per-preset search box and its starting point."""
-    p = PRESETS[preset]
-    gains = stored_gains(name) or base_gains(name)
-    factor = stored_scale(name, preset)
-    gains = scaled(name, gains, plant_scale(p) if factor is None else factor, force_scale(p))
+    gains = preset_mapped(name, stored_gains(name) or base_gains(name), PRESETS[preset])
     return with_point(gains, dict(registry.get(name).preset_design))
 
 
