@@ -53,7 +53,7 @@ from twin.plant.faults import Fault
 from twin.plant.params import PRESETS, PlantParams, design_model
 from twin.plant.profile import hoist_distance
 from twin.pool import process_pool
-from twin.sim.metrics import REGULATION_LIMIT, json_value
+from twin.sim.metrics import json_value, tension_metrics
 from twin.sim.runner import run
 
 TUNING_SEED = 1
@@ -432,10 +432,8 @@ class _OutOfBand(Exception):
 
 
 def _stop_out_of_band(record: Any, k0: int, k1: int) -> None:
-    t = record.tension_n[k0:k1]
-    d_f = np.abs(t[:, 0] - t[:, 1])
-    f_avg = np.abs(t.mean(axis=1))
-    if not np.all((d_f <= REGULATION_LIMIT * f_avg) & (f_avg > 0)):   # NaN, both slack: out
+    # the run's own band test (both ropes slack counts as out), on the chunk just run
+    if not tension_metrics(record.tension_n[k0:k1])["within_regulation"]:
         raise _OutOfBand
 
 
