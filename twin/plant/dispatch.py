@@ -14,6 +14,15 @@ thread's or a user's own MuJoCo loop). The slot is emptied again (or given back 
 when the last registration ends. While the twin runs, a foreign control callback is not
 called; code of your own can take part through :func:`owning`.
 
+Calling into Python at every physics step costs ~2.5 us a step (a quarter of a bare lab
+step), and a sample needs it only at its first step. So where the C slot itself can be
+reached (``mjcb_control`` of the bindings' own ``libmujoco``, checked at import), the slot is
+kept empty during runs and the dispatcher is written into it only around a sample's first
+step (:func:`step_firing`), counted so that threads compose: while any loop of the process is
+in such a step the slot holds the dispatcher, which does nothing for the others' data. Where
+it cannot (:data:`FAST` False), the dispatcher sits in the slot throughout, as before; the
+results are the same either way.
+
 A registration's ``fire()`` runs when the data's time reaches its ``next_t``; exceptions
 cannot cross the C boundary, so one raised by ``fire`` is kept as ``error``, the registration
 goes quiet, and the owner re-raises it after ``mj_step`` returns.
@@ -24,6 +33,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import math
+import os
 import threading
 from collections.abc import Callable, Iterator
 
@@ -66,27 +76,83 @@ def _dispatch(model_ptr: int | None, data_ptr: int | None) -> None:
 _C_DISPATCH = _CALLBACK(_dispatch)       # kept alive for the process's lifetime
 
 
+def _c_slot() -> ctypes.c_void_p | None:
+    """MuJoCo's ``mjcb_control`` global itself, in the ``libmujoco`` the bindings use, or None
+    if it cannot be found or is not the one ``mujoco.set_mjcb_control`` writes (checked).
+    ctypes because the bindings offer only the setter, which costs ~3 us a call
+    (``set_mjcb_control`` with a ctypes pointer stores that very pointer in the slot)."""
+    folder = os.path.dirname(mujoco.__file__)
+    names = sorted(n for n in os.listdir(folder) if n.startswith(("libmujoco", "mujoco.dll")))
+    previous = mujoco.get_mjcb_control()
+    for name in names:
+        try:
+            slot = ctypes.c_void_p.in_dll(ctypes.CDLL(os.path.join(folder, name)),
+                                          "mjcb_control")
+        except (OSError, ValueError):
+            continue
+        try:
+            mujoco.set_mjcb_control(_C_DISPATCH)
+            ours = slot.value == _ADDRESS
+            mujoco.set_mjcb_control(None)
+            ours = ours and slot.value is None
+        finally:
+            mujoco.set_mjcb_control(previous)
+        if ours:
+            return slot
+    return None
+
+
+_ADDRESS = ctypes.cast(_C_DISPATCH, ctypes.c_void_p).value
+_SLOT = _c_slot()
+FAST = _SLOT is not None                 # the dispatcher is in the slot only around samples
+_firing = [0]                            # loops inside a sample's first step
+_TARGET = None if FAST else _C_DISPATCH  # what the slot holds while runs are in progress
+
+
+def step_firing(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """One ``mj_step`` with the dispatcher in the control slot (the first step of a sample:
+    the registration's ``fire`` runs in it); call only inside :func:`owning`. Without
+    :data:`FAST` the dispatcher is in the slot anyway and this is a plain ``mj_step``."""
+    if _SLOT is None:
+        mujoco.mj_step(model, data)
+        return
+    with _lock:
+        _firing[0] += 1
+        _SLOT.value = _ADDRESS
+    try:
+        mujoco.mj_step(model, data)
+    finally:
+        with _lock:
+            _firing[0] -= 1
+            if not _firing[0]:
+                _SLOT.value = None
+
+
 def _acquire() -> None:
-    """One more user of the dispatcher (call with the lock held); installs it if needed."""
+    """One more user of the dispatcher (call with the lock held); the first installs it (with
+    :data:`FAST`: empties the slot, which :func:`step_firing` fills around samples)."""
     _holds[0] += 1
-    current = mujoco.get_mjcb_control()
-    if current is not _C_DISPATCH:
-        _previous[0] = current
-        mujoco.set_mjcb_control(_C_DISPATCH)
+    if _holds[0] == 1:
+        current = mujoco.get_mjcb_control()
+        _previous[0] = current if current is not _C_DISPATCH else None
+        mujoco.set_mjcb_control(_TARGET)
 
 
 def _release() -> None:
-    """One user fewer (call with the lock held); the last gives the slot back."""
+    """One user fewer (call with the lock held); the last gives the slot back, unless
+    someone put another callback there meanwhile."""
     _holds[0] -= 1
-    if _holds[0] == 0 and installed():
-        mujoco.set_mjcb_control(_previous[0])
+    if _holds[0] == 0:
+        if mujoco.get_mjcb_control() is _TARGET:
+            mujoco.set_mjcb_control(_previous[0])
         _previous[0] = None
 
 
 @contextlib.contextmanager
 def held() -> Iterator[None]:
-    """Keep the dispatcher in the slot inside the block, e.g. around a model compile, which
-    runs the control callback on scratch data (a Python callable there would make it fail)."""
+    """Keep the slot as during runs inside the block (the dispatcher, or empty with
+    :data:`FAST`), e.g. around a model compile, which runs the control callback on scratch
+    data (a Python callable there would make it fail)."""
     with _lock:
         _acquire()
     try:
@@ -97,7 +163,10 @@ def held() -> Iterator[None]:
 
 
 def installed() -> bool:
-    return mujoco.get_mjcb_control() is _C_DISPATCH
+    """The dispatcher is in MuJoCo's control slot (through the bindings, or written into
+    the C slot around a sample)."""
+    return mujoco.get_mjcb_control() is _C_DISPATCH or \
+        (_SLOT is not None and _SLOT.value == _ADDRESS)
 
 
 @contextlib.contextmanager

@@ -120,7 +120,8 @@ def choose_timestep(p: PlantParams, field: str = "plant_overrides.timestep_s",
 
 
 # The full state is checked, and an error raised in the control callback re-raised, after
-# every CHECK_EVERY_S of simulated time: a failed sample runs on for at most that long.
+# every CHECK_EVERY_S of simulated time (rounded to whole samples): a failed sample runs on
+# for at most that long.
 CHECK_EVERY_S = 0.01
 
 
@@ -255,6 +256,15 @@ class MujocoPlant:
             self._w = w
             self._sd_t = self._sd.T
         self._vert = (_as_slice(self.vert_stretch), _as_slice(self.vert_mass))
+        lo = int(self.vert_force[0])
+        if not (np.array_equal(self.vert_force, np.arange(lo, lo + 2 * n)) and
+                self.cat_drum_force.tolist() == [lo + 2 * n, lo + 2 * n + 1] and
+                isinstance(self._vert[0], slice) and isinstance(self._vert[1], slice) and
+                self._vert[0].stop == self._vert[1].start and
+                np.array_equal(self.vert_weight, [self.vert_weight[0], self.vert_weight[0] + 1])):
+            raise RuntimeError("mjcf.build_xml's element order changed: moving_tables "
+                               "needs the vertical and drum-end catenary force elements, the "
+                               "stretch and mass tendons and the weights each contiguous")
         self._weight_bias = m.actuator_biasprm[_as_slice(self.vert_weight), 0]   # a view
         self._vert_bias = m.actuator_biasprm[_as_slice(self.vert_force), :3]     # a view
         self._bias0 = m.actuator_biasprm[:, 0]                                  # a view
@@ -268,6 +278,8 @@ class MujocoPlant:
         self.last_min_force = math.inf
         self._link_kc = (p.link_stiffness_n_m, p.link_damping_n_s_m)
         self._qvel = self.data.qvel
+        self._qacc = self.data.qacc
+        self._badqacc = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # check_state
         self._steps: list[int] | None = None      # per-sample physics steps (adaptive dt)
         self._slack_hold = 0                      # samples of refined step still to run
 
@@ -417,10 +429,11 @@ class MujocoPlant:
 
     def min_segment_force(self) -> float:
         """The smallest element force, N (0 = something is slack), as MuJoCo applied it over
-        the last physics step (``actuator_force``: one step before the sample instant; a
-        reduction over a view, ~1.5 us, where evaluating the law at the instant cost ~8 us
-        per sample); kept as ``last_min_force`` for the adaptive step's slack test."""
-        self.last_min_force = f = float(self._rope_force.min())
+        the last physics step (``actuator_force``: one step before the sample instant; the
+        smallest of a view's values, where evaluating the law at the instant cost ~8 us per
+        sample; Python's ``min`` of the list, ~0.7 us, where numpy's reduction takes ~2.4);
+        kept as ``last_min_force`` for the adaptive step's slack test."""
+        self.last_min_force = f = min(self._rope_force.tolist())
         return f
 
     def skip_position(self) -> float:
@@ -463,6 +476,29 @@ class MujocoPlant:
         m.tendon_armature[stretch] = row[3 * n2:4 * n2]
         m.tendon_armature[mass] = row[4 * n2:5 * n2]
         self._weight_bias[:] = row[5 * n2:]
+
+    def moving_tables(self, l_v: np.ndarray, delta: np.ndarray) -> list[tuple]:
+        """What :meth:`set_vertical_row` and :meth:`set_winding_row` write for vertical
+        lengths ``l_v`` and wound extra rope ``delta`` (n, 2), as (view into the model,
+        table (n, *view.shape)) pairs for three block copies per sample (where the two
+        methods' nine writes and the row slicing cost ~10 us a moving sample, most of it
+        the cold-cache cost of each numpy call after ``mj_step``): the force-element bias of
+        the vertical segments and, next to them (``mjcf.build_xml``'s order, checked at
+        construction), the drum-end catenary segments (their stiffness and damping columns
+        copied unchanged); the stretch and mass armatures, adjacent; the weights."""
+        m, n2 = self.model, 2 * self._n
+        vt = self.vertical_length_table(l_v)
+        n = len(vt)
+        lo = int(self.vert_force[0])
+        block = m.actuator_biasprm[lo:lo + n2 + 2, :3]                        # a view
+        bias = np.empty((n, n2 + 2, 3))
+        bias[:, :n2] = vt[:, :3 * n2].reshape(n, n2, 3)
+        bias[:, n2:, 0] = self.winding_table(delta)
+        bias[:, n2:, 1:] = block[n2:, 1:]
+        stretch, mass = self._vert
+        return [(block, bias),
+                (m.tendon_armature[stretch.start:mass.stop], vt[:, 3 * n2:5 * n2]),
+                (self._weight_bias, vt[:, 5 * n2:])]
 
     def set_vertical_lengths(self, l_v: np.ndarray) -> None:
         """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow."""
@@ -532,8 +568,7 @@ class MujocoPlant:
         self._faults = faults
         self._brakes = brakes
         self._drum_ctrl = self.drum_control(drum.theta_ref, drum.omega_ref).tolist()
-        self._vertical = self.vertical_length_table(drum.vertical_length)
-        self._winding = self.winding_table(drum.winding_offset)
+        self._moving_writes = self.moving_tables(drum.vertical_length, drum.winding_offset)
         moving = np.ones(n, dtype=bool)
         moving[1:] = np.any(np.diff(drum.vertical_length, axis=0) != 0, axis=1) | \
             np.any(np.diff(drum.winding_offset, axis=0) != 0, axis=1)
@@ -562,8 +597,8 @@ class MujocoPlant:
     def apply(self, k: int) -> None:
         self._ctrl[self.drum_servo] = self._drum_ctrl[k]
         if self._moving[k]:
-            self.set_vertical_row(self._vertical[k])
-            self.set_winding_row(self._winding[k])
+            for view, table in self._moving_writes:
+                view[...] = table[k]
         if self._loading[k]:
             self.set_payload(self._payload[k])
         if self._guide is not None:
@@ -588,16 +623,20 @@ class MujocoPlant:
             self._run_adaptive(on_sample, k0, k1)
             return
         m, d = self.model, self.data
-        total = (k1 - k0) * self.steps_per_sample
+        spp = self.steps_per_sample
         gate = _Gate(on_sample, k0, k1, self.period, self.dt)
-        chunk = max(self.steps_per_sample, int(round(CHECK_EVERY_S / self.dt)))
+        check_every = max(1, int(round(CHECK_EVERY_S / self.period)))
+        first, step = dispatch.step_firing, mujoco.mj_step
         with dispatch.owning(d, gate, gate.first_time()) as reg:
             gate.reg = reg
-            done = 0
-            while done < total:
-                steps = min(chunk, total - done)
-                mujoco.mj_step(m, d, nstep=steps)
-                done += steps
+            k = k0
+            while k < k1:
+                kend = min(k1, k + check_every)
+                for _ in range(k, kend):
+                    first(m, d)                  # the sample: the callback runs in it
+                    if spp > 1:
+                        step(m, d, nstep=spp - 1)
+                k = kend
                 reg.raise_error()
                 self.check_state()
         if gate.k != k1:
@@ -624,7 +663,9 @@ class MujocoPlant:
             for k in range(k0, k1):
                 n = steps[k] * (SLACK_REFINE if self._slack_hold > 0 else 1)
                 m.opt.timestep = period / n
-                mujoco.mj_step(m, d, nstep=n)
+                dispatch.step_firing(m, d)           # the sample: the callback runs in it
+                if n > 1:
+                    mujoco.mj_step(m, d, nstep=n - 1)
                 # the loop's measurement of sample k (``min_segment_force`` at t_k) decides
                 # the refinement from sample k + 1 on
                 if self.last_min_force <= 0.0:
@@ -640,19 +681,23 @@ class MujocoPlant:
 
     def check_state(self) -> None:
         """Raise SimulationDiverged if MuJoCo flagged a bad acceleration or the state is
-        not finite."""
+        not finite. The common case costs two sums (a sum is finite only if every term is;
+        one that overflows is a diverged state too) and a cached counter: the full test and
+        ``d.warning[...]``, which builds a new wrapper at every access, cost ~16 us a call."""
+        if self._badqacc.number == 0 and math.isfinite(self._qacc.sum()) and \
+                math.isfinite(self.data.qpos.sum()):
+            return
         m, d = self.model, self.data
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or \
-                not np.all(np.isfinite(d.qacc)):
+        if self._badqacc.number > 0 or not math.isfinite(d.qacc.sum()):
             bad = int(np.argmax(~np.isfinite(d.qacc))) if not np.all(np.isfinite(d.qacc)) \
-                else 0
+                else int(np.argmax(np.abs(d.qacc)))
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[bad])
             raise SimulationDiverged(d.time, f"acceleration of {name}", float(d.qacc[bad]))
-        if not np.all(np.isfinite(d.qpos)):
-            bad = int(np.argmax(~np.isfinite(d.qpos)))
-            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(np.searchsorted(
-                m.jnt_qposadr, bad, side="right") - 1))
-            raise SimulationDiverged(d.time, f"position of {name}", float(d.qpos[bad]))
+        bad = int(np.argmax(~np.isfinite(d.qpos))) if not np.all(np.isfinite(d.qpos)) \
+            else int(np.argmax(np.abs(d.qpos)))
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(np.searchsorted(
+            m.jnt_qposadr, bad, side="right") - 1))
+        raise SimulationDiverged(d.time, f"position of {name}", float(d.qpos[bad]))
 
     def set_transmission(self, f_af3: np.ndarray) -> None:
         """Transmission coefficient f_af3 (2,). The nut offset is re-based at each change so
