@@ -31,6 +31,7 @@ from twin.plant.profile import DrumSchedule, Event, Profile
 from twin.sim.rollout import FRAME_EVERY, Rollout
 
 BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
+ROW_FLUSH = 4096             # samples of appended rows between copies into the record
 
 
 def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -111,6 +112,12 @@ class SampledLoop:
         self.raw = np.zeros((n, 7, 2))        # Measurements rows, as the controller saw them
         self.q = np.zeros((n, 3))
         self.u = rec.current_cmd_a
+        # Current commands and positions are appended per sample as the tuples they already
+        # are and copied into the arrays every ROW_FLUSH samples and by finish(): a numpy row
+        # write from a tuple cost ~2 us a sample (more inside the callback, after mj_step).
+        self.u_rows: list[tuple] = []
+        self.q_rows: list[tuple] = []
+        self.rows_done = 0           # samples whose u and q rows are in the arrays
         # Telemetry rows are kept as the controller's own values (a tuple per sample) and
         # unpacked once in finish(): a numpy row write per key and sample cost ~0.35 us each.
         keys = list(rec.telemetry)
@@ -134,7 +141,9 @@ class SampledLoop:
             # the sensors as computed before the callback, with the model as it was: schedule
             # changes (e.g. a transmission re-base) act from this sample on
             y = plant.measure()
-            self.check(k, y)
+            t0, t1 = y.tension_n.tolist()    # check(), inline: it runs at every sample
+            if not (abs(t0) < self.limit and abs(t1) < self.limit):
+                self.check(k, y)
             if self.noise or self.quantum:
                 y = self.corrupt(y)
         self.min_force[k] = plant.min_segment_force()
@@ -160,17 +169,33 @@ class SampledLoop:
             ok = -lim <= a <= lim and -lim <= b <= lim
         except (TypeError, ValueError):
             ok = False
-        plant.set_currents(u if ok else self.limited(k, u))
+        if ok:
+            plant.set_currents(u)
+        else:
+            plant.set_currents(self.limited(k, u))       # refuses all but two finite numbers
+            a, b = np.asarray(u, dtype=float).tolist()
         self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
             [getattr(y, f.name) for f in dataclasses.fields(y)])
-        self.u[k] = u
-        self.q[k] = plant.positions()
+        self.u_rows.append((a, b))           # as returned, before the clip
+        self.q_rows.append(plant.positions())
+        if len(self.q_rows) == ROW_FLUSH:
+            self.flush_rows()
         if self.telemetry_of is not None:
             self.telemetry_rows.append(self.telemetry_of(controller.telemetry) if not external
                                        else self.no_telemetry)
         if k % FRAME_EVERY == 0:
             self.rec.frame_qpos[k // FRAME_EVERY] = plant.coordinates()
         self.k = k + 1
+
+    def flush_rows(self) -> None:
+        """Copy the appended current-command and position rows into their arrays."""
+        a, n = self.rows_done, self.rows_done + len(self.q_rows)
+        if n > a:
+            self.u[a:n] = self.u_rows
+            self.q[a:n] = self.q_rows
+            self.u_rows.clear()
+            self.q_rows.clear()
+            self.rows_done = n
 
     def limited(self, k: int, u: Any) -> np.ndarray:
         """Currents ``u`` of sample ``k`` that are not two numbers within the limit: clipped
@@ -228,6 +253,7 @@ class SampledLoop:
         failure too: ``strict=False`` leaves telemetry that cannot be unpacked as NaN instead
         of raising). May be called again as the run goes on: each call unpacks only the
         samples that ran since the last one (a live stream calls it every chunk)."""
+        self.flush_rows()
         rec, n, raw = self.rec, self.k, self.raw
         a = self.unpacked
         rec.samples_done = n
