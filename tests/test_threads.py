@@ -82,3 +82,58 @@ def test_the_slot_is_given_back_to_a_callback_of_the_users():
     finally:
         mujoco.set_mjcb_control(None)
     assert seen == []                 # the twin's own data never reached it
+
+
+class _Probe:
+    """A controller that notes whether the dispatcher sat in MuJoCo's C slot when it ran."""
+
+    name = "probe"
+
+    def __init__(self):
+        self.seen: list[bool] = []
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, t, y):
+        self.seen.append(dispatch.installed())
+        return (0.0, 0.0)
+
+
+def test_the_slot_holds_the_dispatcher_only_around_samples():
+    """With the fast path (the C slot reachable) the dispatcher is in the slot at each sample
+    and nowhere else: between chunks of a run, and after it, the slot is empty, so the other
+    physics steps (and other threads' MuJoCo code) call no Python."""
+    assert dispatch.FAST, "libmujoco's mjcb_control should be reachable on this platform"
+    probe, between = _Probe(), []
+    twin.simulate(twin.preset("lab"), probe, duration_s=0.05, chunk_s=0.01,
+                  on_chunk=lambda rec, k0, k1: between.append(dispatch.installed()))
+    assert probe.seen == [True] * 50
+    assert between and not any(between)
+    assert not dispatch.installed() and mujoco.get_mjcb_control() is None
+
+
+def test_the_fast_path_gives_the_same_numbers_as_the_dispatcher_in_the_slot(monkeypatch):
+    """The former mode (the dispatcher in the slot at every physics step; what runs where the
+    C slot cannot be reached) gives bitwise the same run, fixed and adaptive step."""
+    lab = twin.preset("lab", tension_noise_n=0.01)
+    deep = twin.preset("deep-shaft", rope_segments=4)
+    cases = [(lab, "afodst", twin.condition_faults(2)[:1], 0.3),
+             (deep, "pid", [], 0.3)]
+    fast = [_run_arrays(*c) for c in cases]
+    monkeypatch.setattr(dispatch, "_SLOT", None)
+    monkeypatch.setattr(dispatch, "FAST", False)
+    monkeypatch.setattr(dispatch, "_TARGET", dispatch._C_DISPATCH)
+    probe = _Probe()
+    twin.simulate(lab, probe, duration_s=0.01)
+    assert probe.seen == [True] * 10          # the dispatcher sat in the slot throughout
+    for c, got in zip(cases, fast):
+        np.testing.assert_array_equal(_run_arrays(*c), got)
+
+
+def _run_arrays(p, name, faults, duration):
+    faults = [f for f in faults if f.stop <= duration] or \
+        [twin.Fault("left", "efficiency", 0.5, 0.1, 0.2)]
+    r = twin.simulate(p, name, faults=faults, duration_s=duration, seed=3)
+    return np.concatenate([r.tension_n.ravel(), r.current_cmd_a.ravel(), r.frame_qpos.ravel(),
+                           r.min_segment_tension_n])
