@@ -2,11 +2,14 @@
 [controller] [seconds]` (needs the `bench` extra: pip install -e '.[bench]').
 
 Prints a pyinstrument call tree of one rollout and a per-sample budget measured without the
-profiler: bare mj_step of the exported model, the same with a no-op control callback (MuJoCo's
-dispatch into Python, ten per 1 kHz sample at the lab's dt = 0.1 ms), the controller's step
-alone, and the rest (the sampled loop's bookkeeping)."""
+profiler: bare mj_step of the exported model, the twin's stepping with a sample that does
+nothing (the first step of each sample with the dispatcher in MuJoCo's control slot and the
+call into Python, then the other nine steps of the lab's dt = 0.1 ms), the controller's step
+alone (warm: inside the loop it costs more, after mj_step has evicted caches), and the rest
+(the sampled loop's bookkeeping)."""
 
 import sys
+import time
 import timeit
 
 from twin import make_controller, simulate
@@ -15,18 +18,18 @@ from twin.plant.params import PRESETS
 from twin.studies.bench import bare_step_seconds
 
 
-def callback_floor_seconds(xml: str, nsteps: int, period_s: float) -> float:
-    """Best wall time of ``nsteps`` mj_step calls with a callback that only checks the time."""
-
-    class Tick:
-        next_t = 0.0
-
-        def __call__(self, m, d):
-            if d.time < self.next_t:
-                return
-            self.next_t += period_s
-
-    return bare_step_seconds(xml, nsteps, callback=Tick)
+def stepping_floor_seconds(p, duration_s: float, repeats: int = 3) -> float:
+    """Best wall time of the twin's own stepping over ``duration_s`` with a no-op sample."""
+    plant = MujocoPlant.from_params(p)
+    eq = plant.solve_equilibrium()
+    n = int(round(duration_s / p.control_period_s))
+    best = float("inf")
+    for _ in range(repeats):
+        plant.reset(eq, hold_current=True)
+        t0 = time.perf_counter()
+        plant.run(lambda k: None, 0, n)
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def main(name: str = "afodst", duration_s: float = 12.0) -> None:
@@ -46,7 +49,7 @@ def main(name: str = "afodst", duration_s: float = 12.0) -> None:
     nsteps = int(round(duration_s / plant.dt))
     n = int(round(duration_s / p.control_period_s))
     bare = bare_step_seconds(xml, nsteps)
-    floor = callback_floor_seconds(xml, nsteps, p.control_period_s)
+    floor = stepping_floor_seconds(p, duration_s)
     wall = min(simulate(p, name, duration_s=duration_s).wall_s for _ in range(3))
     plant.reset(eq, hold_current=True)
     y, c = plant.measure(), make_controller(name, p)
@@ -55,7 +58,7 @@ def main(name: str = "afodst", duration_s: float = 12.0) -> None:
     us = 1e6 / n
     print(f"per 1 kHz sample, {name}, lab, dt {plant.dt * 1e3:.2g} ms (best of 3):")
     print(f"  mj_step x{int(round(p.control_period_s / plant.dt))}           {bare * us:6.1f} us")
-    print(f"  callback dispatch      {(floor - bare) * us:6.1f} us")
+    print(f"  stepping, no-op sample {(floor - bare) * us:6.1f} us")
     print(f"  controller step        {step * us:6.1f} us")
     print(f"  loop bookkeeping       {(wall - floor - step) * us:6.1f} us")
     print(f"  total                  {wall * us:6.1f} us  = {duration_s / wall:.1f}x real time, "

@@ -100,15 +100,29 @@ class _Probe:
         return (0.0, 0.0)
 
 
-def test_the_slot_holds_the_dispatcher_only_around_samples():
-    """With the fast path (the C slot reachable) the dispatcher is in the slot at each sample
-    and nowhere else: between chunks of a run, and after it, the slot is empty, so the other
-    physics steps (and other threads' MuJoCo code) call no Python."""
+def test_the_slot_holds_the_dispatcher_only_until_the_sample_has_fired():
+    """With the fast path (the C slot reachable) a sampled loop's physics steps reach Python
+    once per sample: the dispatcher is written into the slot for the sample's stepping and
+    taken out by its callback, so the other steps (and other threads' MuJoCo code) call no
+    Python. Your own mj_step calls inside owning() get every step, as documented."""
     assert dispatch.FAST, "libmujoco's mjcb_control should be reachable on this platform"
+    m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><joint type='slide'/>"
+                                       "<geom size='.1'/></body></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    calls = []
+    with dispatch.owning(d, lambda: calls.append(d.time), sampled=True) as reg:
+        for _ in range(3):
+            dispatch.step_firing(m, d, reg, 10)
+            assert not dispatch.installed()
+    assert len(calls) == 3                     # the first step of each call, not all 30
+    calls.clear()
+    with dispatch.owning(d, lambda: calls.append(d.time)):
+        mujoco.mj_step(m, d, nstep=10)
+    assert len(calls) == 10 and not dispatch.installed()
     probe, between = _Probe(), []
     twin.simulate(twin.preset("lab"), probe, duration_s=0.05, chunk_s=0.01,
                   on_chunk=lambda rec, k0, k1: between.append(dispatch.installed()))
-    assert probe.seen == [True] * 50
+    assert len(probe.seen) == 50 and not any(probe.seen)   # out again before the sample runs
     assert between and not any(between)
     assert not dispatch.installed() and mujoco.get_mjcb_control() is None
 
@@ -126,7 +140,7 @@ def test_the_fast_path_gives_the_same_numbers_as_the_dispatcher_in_the_slot(monk
     monkeypatch.setattr(dispatch, "_TARGET", dispatch._C_DISPATCH)
     probe = _Probe()
     twin.simulate(lab, probe, duration_s=0.01)
-    assert probe.seen == [True] * 10          # the dispatcher sat in the slot throughout
+    assert probe.seen == [True] * 10          # the dispatcher sits in the slot throughout
     for c, got in zip(cases, fast):
         np.testing.assert_array_equal(_run_arrays(*c), got)
 

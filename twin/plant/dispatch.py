@@ -17,9 +17,10 @@ called; code of your own can take part through :func:`owning`.
 Calling into Python at every physics step costs ~2.5 us a step (a quarter of a bare lab
 step), and a sample needs it only at its first step. So where the C slot itself can be
 reached (``mjcb_control`` of the bindings' own ``libmujoco``, checked at import), the slot is
-kept empty during runs and the dispatcher is written into it only around a sample's first
-step (:func:`step_firing`), counted so that threads compose: while any loop of the process is
-in such a step the slot holds the dispatcher, which does nothing for the others' data. Where
+kept empty during runs and the dispatcher is written into it only from the start of a
+sample's stepping until its callback has run (:func:`step_firing`), counted so that threads
+compose: while any loop of the process is waiting for its sample's callback, the slot holds
+the dispatcher, which does nothing for the others' data. Where
 it cannot (:data:`FAST` False), the dispatcher sits in the slot throughout, as before; the
 results are the same either way.
 
@@ -45,11 +46,12 @@ _CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 class Registration:
     """One ``mjData`` routed to ``fire`` (see the module docstring)."""
 
-    __slots__ = ("data", "fire", "next_t", "error")
+    __slots__ = ("data", "fire", "next_t", "error", "armed")
 
     def __init__(self, data: mujoco.MjData, fire: Callable[[], None] | None, next_t: float):
         self.data, self.fire, self.next_t = data, fire, next_t
         self.error: BaseException | None = None
+        self.armed = False               # inside step_firing, not yet fired
 
     def raise_error(self) -> None:
         if self.error is not None:
@@ -66,6 +68,8 @@ _holds = [0]                             # blocks inside held(): registrations a
 def _dispatch(model_ptr: int | None, data_ptr: int | None) -> None:
     e = _entries.get(data_ptr)
     if e is not None and e.data.time >= e.next_t:
+        if e.armed:
+            _disarm(e)
         try:
             e.fire()
         except BaseException as exc:     # noqa: BLE001  (re-raised by the owner)
@@ -105,27 +109,37 @@ def _c_slot() -> ctypes.c_void_p | None:
 _ADDRESS = ctypes.cast(_C_DISPATCH, ctypes.c_void_p).value
 _SLOT = _c_slot()
 FAST = _SLOT is not None                 # the dispatcher is in the slot only around samples
-_firing = [0]                            # loops inside a sample's first step
+_firing = [0]         # loops waiting for their sample's callback, and steady registrations
 _TARGET = None if FAST else _C_DISPATCH  # what the slot holds while runs are in progress
 
 
-def step_firing(model: mujoco.MjModel, data: mujoco.MjData) -> None:
-    """One ``mj_step`` with the dispatcher in the control slot (the first step of a sample:
-    the registration's ``fire`` runs in it); call only inside :func:`owning`. Without
+def step_firing(model: mujoco.MjModel, data: mujoco.MjData, reg: Registration,
+                nstep: int = 1) -> None:
+    """``mj_step(model, data, nstep=nstep)`` with the dispatcher in the control slot until
+    ``reg`` (the data's registration, from :func:`owning`) has fired, i.e. in the first step
+    of a sample: the registration takes it out again from its callback (unless another loop
+    is firing meanwhile), so the other steps of the call reach no Python. Without
     :data:`FAST` the dispatcher is in the slot anyway and this is a plain ``mj_step``."""
     if _SLOT is None:
-        mujoco.mj_step(model, data)
+        mujoco.mj_step(model, data, nstep=nstep)
         return
     with _lock:
         _firing[0] += 1
+        reg.armed = True
         _SLOT.value = _ADDRESS
     try:
-        mujoco.mj_step(model, data)
+        mujoco.mj_step(model, data, nstep=nstep)
     finally:
-        with _lock:
-            _firing[0] -= 1
-            if not _firing[0]:
-                _SLOT.value = None
+        if reg.armed:                    # it did not fire (armed is only set and cleared
+            _disarm(reg)                 # on this thread: here and in its callback)
+
+
+def _disarm(reg: Registration) -> None:
+    with _lock:
+        reg.armed = False
+        _firing[0] -= 1
+        if not _firing[0]:
+            _SLOT.value = None
 
 
 def _acquire() -> None:
@@ -171,23 +185,34 @@ def installed() -> bool:
 
 @contextlib.contextmanager
 def owning(data: mujoco.MjData, fire: Callable[[], None] | None = None,
-           next_t: float = -math.inf) -> Iterator[Registration]:
+           next_t: float = -math.inf, *, sampled: bool = False) -> Iterator[Registration]:
     """Route MuJoCo's control callback for ``data`` to ``fire()`` inside the block (from
-    ``next_t`` on; the registration's ``next_t`` may be moved by ``fire``). With ``fire``
-    None the data is only shielded: no callback reaches it."""
+    ``next_t`` on; the registration's ``next_t`` may be moved by ``fire``), for your own
+    ``mj_step`` calls: the dispatcher stays in the slot throughout the block. With
+    ``sampled`` the caller steps with :func:`step_firing` instead, and the slot holds the
+    dispatcher only until each of those calls has fired (the twin's sampled loops). With
+    ``fire`` None the data is only shielded: no callback reaches it."""
     key = data._address
     reg = Registration(data, fire if fire is not None else _nothing,
                        next_t if fire is not None else math.inf)
+    steady = FAST and fire is not None and not sampled
     with _lock:
         if key in _entries:
             raise RuntimeError("this MjData is already driven by another sampled loop")
         _entries[key] = reg
         _acquire()
+        if steady:
+            _firing[0] += 1
+            _SLOT.value = _ADDRESS
     try:
         yield reg
     finally:
         with _lock:
             _entries.pop(key, None)
+            if steady:
+                _firing[0] -= 1
+                if not _firing[0]:
+                    _SLOT.value = None
             _release()
 
 

@@ -626,16 +626,14 @@ class MujocoPlant:
         spp = self.steps_per_sample
         gate = _Gate(on_sample, k0, k1, self.period, self.dt)
         check_every = max(1, int(round(CHECK_EVERY_S / self.period)))
-        first, step = dispatch.step_firing, mujoco.mj_step
-        with dispatch.owning(d, gate, gate.first_time()) as reg:
+        first = dispatch.step_firing
+        with dispatch.owning(d, gate, gate.first_time(), sampled=True) as reg:
             gate.reg = reg
             k = k0
             while k < k1:
                 kend = min(k1, k + check_every)
                 for _ in range(k, kend):
-                    first(m, d)                  # the sample: the callback runs in it
-                    if spp > 1:
-                        step(m, d, nstep=spp - 1)
+                    first(m, d, reg, spp)        # the sample's callback runs in its first step
                 k = kend
                 reg.raise_error()
                 self.check_state()
@@ -658,14 +656,12 @@ class MujocoPlant:
         dt_min = period / (max(steps[k0:k1]) * SLACK_REFINE)
         gate = _Gate(on_sample, k0, k1, period, dt_min)
         check_every = max(1, int(round(CHECK_EVERY_S / period)))
-        with dispatch.owning(d, gate, gate.first_time()) as reg:
+        with dispatch.owning(d, gate, gate.first_time(), sampled=True) as reg:
             gate.reg = reg
             for k in range(k0, k1):
                 n = steps[k] * (SLACK_REFINE if self._slack_hold > 0 else 1)
                 m.opt.timestep = period / n
-                dispatch.step_firing(m, d)           # the sample: the callback runs in it
-                if n > 1:
-                    mujoco.mj_step(m, d, nstep=n - 1)
+                dispatch.step_firing(m, d, reg, n)   # the sample's callback: first step
                 # the loop's measurement of sample k (``min_segment_force`` at t_k) decides
                 # the refinement from sample k + 1 on
                 if self.last_min_force <= 0.0:
