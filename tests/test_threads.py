@@ -141,7 +141,7 @@ def test_the_fast_path_gives_the_same_numbers_as_the_dispatcher_in_the_slot(monk
     probe = _Probe()
     twin.simulate(lab, probe, duration_s=0.01)
     assert probe.seen == [True] * 10          # the dispatcher sits in the slot throughout
-    for c, got in zip(cases, fast):
+    for c, got in zip(cases, fast, strict=True):
         np.testing.assert_array_equal(_run_arrays(*c), got)
 
 

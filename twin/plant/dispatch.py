@@ -24,7 +24,8 @@ the dispatcher, which does nothing for the others' data. Where
 it cannot (:data:`FAST` False), the dispatcher sits in the slot throughout, as before; the
 results are the same either way.
 
-A registration's ``fire()`` runs when the data's time reaches its ``next_t``; exceptions
+A registration's ``fire()`` runs when the data's time reaches its ``next_t`` (a sampled
+registration on the fast path: at the first step of each :func:`step_firing` call); exceptions
 cannot cross the C boundary, so one raised by ``fire`` is kept as ``error``, the registration
 goes quiet, and the owner re-raises it after ``mj_step`` returns.
 """
@@ -46,12 +47,13 @@ _CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 class Registration:
     """One ``mjData`` routed to ``fire`` (see the module docstring)."""
 
-    __slots__ = ("data", "fire", "next_t", "error", "armed")
+    __slots__ = ("data", "fire", "next_t", "error", "armed", "sampled")
 
     def __init__(self, data: mujoco.MjData, fire: Callable[[], None] | None, next_t: float):
         self.data, self.fire, self.next_t = data, fire, next_t
         self.error: BaseException | None = None
         self.armed = False               # inside step_firing, not yet fired
+        self.sampled = False             # fires only from step_firing (FAST and sampled)
 
     def raise_error(self) -> None:
         if self.error is not None:
@@ -67,14 +69,17 @@ _holds = [0]                             # blocks inside held(): registrations a
 
 def _dispatch(model_ptr: int | None, data_ptr: int | None) -> None:
     e = _entries.get(data_ptr)
-    if e is not None and e.data.time >= e.next_t:
-        if e.armed:
-            _disarm(e)
-        try:
-            e.fire()
-        except BaseException as exc:     # noqa: BLE001  (re-raised by the owner)
-            e.error = exc
-            e.next_t = math.inf
+    if e is None:
+        return
+    if e.armed:              # a sample's first step (step_firing): no need to read the time
+        _disarm(e)
+    elif e.sampled or e.data.time < e.next_t:
+        return
+    try:
+        e.fire()
+    except BaseException as exc:         # noqa: BLE001  (re-raised by the owner)
+        e.error = exc
+        e.fire, e.next_t = _nothing, math.inf      # quiet from now on
 
 
 _C_DISPATCH = _CALLBACK(_dispatch)       # kept alive for the process's lifetime
@@ -196,6 +201,7 @@ def owning(data: mujoco.MjData, fire: Callable[[], None] | None = None,
     reg = Registration(data, fire if fire is not None else _nothing,
                        next_t if fire is not None else math.inf)
     steady = FAST and fire is not None and not sampled
+    reg.sampled = FAST and sampled
     with _lock:
         if key in _entries:
             raise RuntimeError("this MjData is already driven by another sampled loop")

@@ -407,7 +407,7 @@ class MujocoPlant:
         return self.measure()
 
     def positions(self) -> tuple[float, float, float]:
-        q, (i0, i1, i2) = self.data.qpos, self._q_ids
+        q, (i0, i1, i2) = self.data.qpos.tolist(), self._q_ids    # one numpy call, not three
         return (q[i0], q[i1], q[i2] if i2 >= 0 else 0.0)
 
     def coordinates(self) -> np.ndarray:

@@ -112,11 +112,13 @@ class SampledLoop:
         self.raw = np.zeros((n, 7, 2))        # Measurements rows, as the controller saw them
         self.q = np.zeros((n, 3))
         self.u = rec.current_cmd_a
-        # Current commands and positions are appended per sample as the tuples they already
-        # are and copied into the arrays every ROW_FLUSH samples and by finish(): a numpy row
-        # write from a tuple cost ~2 us a sample (more inside the callback, after mj_step).
+        # Current commands, positions and smallest element forces are appended per sample as
+        # the Python values they already are and copied into the arrays every ROW_FLUSH
+        # samples and by finish(): a numpy row write from a tuple cost ~2 us a sample (more
+        # inside the callback, after mj_step).
         self.u_rows: list[tuple] = []
         self.q_rows: list[tuple] = []
+        self.min_rows: list[float] = []
         self.rows_done = 0           # samples whose u and q rows are in the arrays
         # Telemetry rows are kept as the controller's own values (a tuple per sample) and
         # unpacked once in finish(): a numpy row write per key and sample cost ~0.35 us each.
@@ -146,7 +148,7 @@ class SampledLoop:
                 self.check(k, y)
             if self.noise or self.quantum:
                 y = self.corrupt(y)
-        self.min_force[k] = plant.min_segment_force()
+        f_min = plant.min_segment_force()
         plant.apply(k)
         controller = self.controller
         external = self.currents is not None
@@ -178,6 +180,7 @@ class SampledLoop:
             [getattr(y, f.name) for f in dataclasses.fields(y)])
         self.u_rows.append((a, b))           # as returned, before the clip
         self.q_rows.append(plant.positions())
+        self.min_rows.append(f_min)
         if len(self.q_rows) == ROW_FLUSH:
             self.flush_rows()
         if self.telemetry_of is not None:
@@ -188,13 +191,15 @@ class SampledLoop:
         self.k = k + 1
 
     def flush_rows(self) -> None:
-        """Copy the appended current-command and position rows into their arrays."""
+        """Copy the appended current-command, position and force rows into their arrays."""
         a, n = self.rows_done, self.rows_done + len(self.q_rows)
         if n > a:
             self.u[a:n] = self.u_rows
             self.q[a:n] = self.q_rows
+            self.min_force[a:n] = self.min_rows
             self.u_rows.clear()
             self.q_rows.clear()
+            self.min_rows.clear()
             self.rows_done = n
 
     def limited(self, k: int, u: Any) -> np.ndarray:
