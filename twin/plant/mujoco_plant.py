@@ -602,7 +602,7 @@ class MujocoPlant:
         if self._loading[k]:
             self.set_payload(self._payload[k])
         if self._guide is not None:
-            self._ctrl[self.guide_drag] = self._guide(self._qvel[self.skip_dof])
+            self._ctrl[self.guide_drag] = self._guide(self._qvel.item(self.skip_dof))
         faults = self._faults
         if self._fault_changed[k]:
             self.set_efficiency(faults.efficiency[k])
