@@ -66,6 +66,10 @@ class AfodstControl:
         w = np.array(g.lmi_w) if g.lmi_w is not None else None
         self.observer = FaultObserver(model, g.observer, w)
         self.dsc = DynamicSurface(model, g.dsc)
+        # the weight rule's constants (see _weights_of)
+        self._weight_constants = (g.compensation, g.observer.indicator_deadband, self.dsc.b1,
+                                  model.sample_period_s / g.efficiency_time_s,
+                                  g.efficiency_floor)
         self.telemetry: dict[str, float | np.ndarray] = {}
         self.reset()
 
@@ -104,47 +108,62 @@ class AfodstControl:
         on an EMA the allocation has written off. Measured cost: where an EMA must hold a load
         torque well above its friction (deep shaft, 13 N m against 2 N m) it starves a merely
         weakened EMA (docs/deep_shaft.md). "full": the paper's -f_hat."""
-        g = self.g
-        if g.compensation == "full":
+        return self._weights_of(current.tolist())
+
+    def _weights_of(self, current: list[float]) -> tuple[float, float]:
+        """:meth:`_compensation_weights` with the measured currents as a list of floats. The
+        clamps are comparisons: builtin min/max cost ~0.3 us a call here, and
+        ``1.0 if 1.0 < x else x`` is what min(x, 1.0) returns for every float (min keeps its
+        first argument unless a later one is smaller)."""
+        rule, band, b1, a, ef = self._weight_constants
+        if rule == "full":
             return 1.0, 1.0
-        obs, b1 = self.observer, self.dsc.b1
-        band = obs.g.indicator_deadband
-        if g.compensation == "share" or not band > 0:
-            return min(1.0, 2.0 * self.mu), min(1.0, 2.0 * (1.0 - self.mu))
-        u_prev = self._u_prev or current.tolist()   # the current held over the last sample
-        a = self.m.sample_period_s / g.efficiency_time_s
+        if rule == "share" or not band > 0:
+            s1, s2 = 2.0 * self.mu, 2.0 * (1.0 - self.mu)
+            return (s1 if s1 < 1.0 else 1.0), (s2 if s2 < 1.0 else 1.0)   # min(1.0, s)
+        u_prev = self._u_prev or current   # the current held over the last sample
         floor = band * band / b1
-        weights = []
+        fault, num, den = self.observer.fault, self._eta_num, self._eta_den
+        eta_hat, weights = [], []
         for i in range(2):
-            f = obs.fault[i][1]
+            f = fault[i][1]
             fx = f if abs(f) > band else 0.0
             u = u_prev[i]
-            self._eta_num[i] += a * (fx * u - self._eta_num[i])
-            self._eta_den[i] += a * (b1 * u * u - self._eta_den[i])
-            eta = 1.0 + self._eta_num[i] / (self._eta_den[i] + floor)
-            eta = min(max(eta, 0.0), 1.0)
-            self.eta_hat[i] = eta
-            weights.append(min(1.0, eta / g.efficiency_floor))
-        self._u_prev = current.tolist()
+            num[i] += a * (fx * u - num[i])
+            den[i] += a * (b1 * u * u - den[i])
+            eta = 1.0 + num[i] / (den[i] + floor)
+            eta = 0.0 if eta < 0.0 else eta                    # min(max(eta, 0.0), 1.0)
+            eta = 1.0 if 1.0 < eta else eta
+            eta_hat.append(eta)
+            q = eta / ef
+            weights.append(q if q < 1.0 else 1.0)              # min(1.0, eta / floor)
+        self.eta_hat = eta_hat            # a new list each sample: telemetry keeps it
+        self._u_prev = current
         return weights[0], weights[1]
 
     def step(self, t: float, y: Measurements) -> np.ndarray:
-        obs = self.observer
-        obs.update(y.motor_angle_rad, y.motor_speed_rad_s, y.current_a, y.ema_force_n)
-        self.mu = allocation(obs.indicator, self.g.indicator_ref)
+        # scalar form: each measurement is converted to floats once (a numpy call on a
+        # 2-vector costs ~1 us in the loop, where physics steps evict the caches)
+        obs, dsc = self.observer, self.dsc
+        speeds, forces = y.motor_speed_rad_s.tolist(), y.ema_force_n.tolist()
+        currents = y.current_a.tolist()
+        obs.update_of(y.motor_angle_rad.tolist(), speeds, currents, forces)
+        indicator = obs.indicator
+        self.mu = mu = allocation(indicator, self.g.indicator_ref)
         t1, t2 = y.tension_n.tolist()
         d_f = t1 - t2
-        self.dsc.virtual_speeds(d_f, y.carriage_velocity_m_s, self.mu)
-        f_hat = [obs.fault[0][1], obs.fault[1][1]]             # = obs.fault_estimate
-        w1, w2 = self._compensation_weights(y.current_a)
-        u = self.dsc.currents(y.motor_speed_rad_s, y.ema_force_n,
-                              [-w1 * f_hat[0], -w2 * f_hat[1]])
+        dsc.virtual_speeds(d_f, y.carriage_velocity_m_s, mu)
+        fault = obs.fault
+        f_hat = [fault[0][1], fault[1][1]]                     # = obs.fault_estimate
+        w1, w2 = self._weights_of(currents)
+        u = dsc.currents_of(speeds, forces, [-w1 * f_hat[0], -w2 * f_hat[1]])
+        zhat = obs.zhat
         tel = self.telemetry
-        tel["fault_indicator"] = tuple(obs.indicator)      # snapshots: updated in place
-        tel["allocation_mu"] = self.mu
+        tel["fault_indicator"] = tuple(indicator)          # snapshots: updated in place
+        tel["allocation_mu"] = mu
         tel["fault_estimate"] = f_hat
-        tel["efficiency_estimate"] = tuple(self.eta_hat)
-        tel["speed_estimate"] = obs.speed_estimate
-        tel["speed_reference"] = tuple(self.dsc.zbar)
-        tel["speed_tracking_error"] = tuple(self.dsc.e2)
+        tel["efficiency_estimate"] = self.eta_hat          # never updated in place
+        tel["speed_estimate"] = [zhat[0][1], zhat[1][1]]   # = obs.speed_estimate
+        tel["speed_reference"] = dsc.zbar                  # new lists each sample
+        tel["speed_tracking_error"] = dsc.e2
         return u

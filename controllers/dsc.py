@@ -75,6 +75,13 @@ class DynamicSurface:
         self._rbf2 = self.rbf2.constants()
         ts = model.sample_period_s
         self.filter_a = 1.0 - math.exp(-ts / g.filter_time_s)
+        # per-sample constants, unpacked once (see virtual_speeds and currents)
+        self._k1 = (g.f_ref_n, self.alpha1, g.sigma1, g.eta1, g.boundary, ts * g.varpi1,
+                    g.rho1, self.z)
+        w = g.barrier_rad_s
+        self._k2 = (w, model.current_limit_a, 0.999 * w, ts * g.varpi2, g.rho2, self.b1,
+                    self.b2, self.b3, g.filter_time_s, self.filter_a, g.boundary, g.sigma2,
+                    g.eta2, g.chi_a, g.chi_b, g.chi_c)
         self.reset()
 
     def reset(self) -> None:
@@ -89,58 +96,64 @@ class DynamicSurface:
 
     def virtual_speeds(self, d_f: float, carriage_velocity: np.ndarray, mu: float) -> list[float]:
         """Step 1: the rotor speed references z3d(1), z3d(2) (rad/s) for allocation mu."""
-        g, ts = self.g, self.m.sample_period_s
-        e1 = d_f - g.f_ref_n
+        f_ref, alpha1, sigma1, eta1, boundary, k, rho, z = self._k1
+        e1 = d_f - f_ref
         # the RBF layer and sum(psi * R) written out (hot loop; same expressions as the
-        # GaussianRBF call and the sum, so bit-identical)
+        # GaussianRBF call and the sum, so bit-identical: sum starts from the int 0, and
+        # 0 + x is 0.0 + x)
         rscale, rk, (c1, c2, c3, c4, c5) = self._rbf1
         exp, xn = math.exp, e1 / rscale
         r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
                               exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
                               exp(rk * (xn - c5) ** 2))
         p1, p2, p3, p4, p5 = self.psi1
-        adapt = 0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
+        adapt = 0.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
         v0, v1 = carriage_velocity.tolist()
-        x = (v0 - v1) + 2 * self.alpha1 * (-g.sigma1 * e1 - adapt
-                                           - g.eta1 * _sgn(e1, g.boundary))
-        k, rho = ts * g.varpi1, g.rho1
+        if boundary > 0:                                   # _sgn(e1, boundary)
+            sg = math.tanh(e1 / boundary)
+        else:
+            sg = 1.0 if e1 > 0 else (-1.0 if e1 < 0 else 0.0)
+        x = (v0 - v1) + 2.0 * alpha1 * (-sigma1 * e1 - adapt - eta1 * sg)
         self.psi1 = [p1 + k * (e1 * r1 - rho * p1), p2 + k * (e1 * r2 - rho * p2),
                      p3 + k * (e1 * r3 - rho * p3), p4 + k * (e1 * r4 - rho * p4),
                      p5 + k * (e1 * r5 - rho * p5)]
         self.e1, self.x = e1, x
-        self.z3d = [mu * x / self.z, (mu - 1.0) * x / self.z]
+        self.z3d = [mu * x / z, (mu - 1.0) * x / z]
         return self.z3d
 
     def currents(self, speed: np.ndarray, ema_force: np.ndarray,
                  fault_compensation: list[float]) -> np.ndarray:
         """Filter + step 2: the q-axis currents (A). ``fault_compensation`` is the observer's
         alpha_2 e_2 + delta_2 chi_2 + betahat_2 (= -f_hat_2) per EMA, rad/s^2."""
-        g, ts = self.g, self.m.sample_period_s
+        return self.currents_of(speed.tolist(), ema_force.tolist(), fault_compensation)
+
+    def currents_of(self, speeds: list[float], forces: list[float],
+                    fault_compensation: list[float]) -> np.ndarray:
+        """:meth:`currents` with the measurements as lists of floats."""
         if self.zbar is None:
             self.zbar = list(self.z3d)
-        w, lim = g.barrier_rad_s, self.m.current_limit_a
-        lim_e = 0.999 * w
-        k2, rho2 = ts * g.varpi2, g.rho2
-        b1, b2, b3 = self.b1, self.b2, self.b3
-        theta_f, filter_a, boundary = g.filter_time_s, self.filter_a, g.boundary
-        sigma2, eta2, chi_a, chi_b, chi_c = g.sigma2, g.eta2, g.chi_a, g.chi_b, g.chi_c
+        (w, lim, lim_e, k2, rho2, b1, b2, b3, theta_f, filter_a, boundary, sigma2, eta2,
+         chi_a, chi_b, chi_c) = self._k2
         rscale, rk, (c1, c2, c3, c4, c5) = self._rbf2
         exp = math.exp
-        speeds, forces = speed.tolist(), ema_force.tolist()
-        zbars, z3ds, out = self.zbar, self.z3d, self._out
+        zbars, z3ds, out, psi2 = self.zbar, self.z3d, self._out, self.psi2
+        e2s, zbars_next = [], []
         for i in range(2):
             z3, zbar, z3d = speeds[i], zbars[i], z3ds[i]
             zbar_dot = (z3d - zbar) / theta_f
             e2 = z3 - zbar
-            e2c = min(max(e2, -lim_e), lim_e)
+            # e2c = min(max(e2, -lim_e), lim_e) as comparisons (the builtins cost ~0.3 us a
+            # call; these return the same float in every case, -0.0 and NaN included)
+            e2c = -lim_e if -lim_e > e2 else e2
+            e2c = lim_e if lim_e < e2c else e2c
             gam = 1.0 / (w * w - e2c * e2c)
             gp1 = gam + 1.0
             xn = e2 / rscale                 # written out as in virtual_speeds
             r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
                                   exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
                                   exp(rk * (xn - c5) ** 2))
-            p1, p2, p3, p4, p5 = self.psi2[i]
-            adapt = 0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
+            p1, p2, p3, p4, p5 = psi2[i]
+            adapt = 0.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
             s = gp1 * e2
             if boundary > 0:
                 sg = math.tanh(s / boundary)
@@ -152,10 +165,12 @@ class DynamicSurface:
             u = v / b1
             # anti-windup: no learning while saturated in the direction it would push further
             le = 0.0 if (abs(u) >= lim and u * e2 < 0) else e2 * gp1
-            self.psi2[i] = [p1 + k2 * (le * r1 - rho2 * p1), p2 + k2 * (le * r2 - rho2 * p2),
-                            p3 + k2 * (le * r3 - rho2 * p3), p4 + k2 * (le * r4 - rho2 * p4),
-                            p5 + k2 * (le * r5 - rho2 * p5)]
-            zbars[i] = zbar + filter_a * (z3d - zbar)
-            self.e2[i] = e2
-            out[i] = min(max(u, -lim), lim)
+            psi2[i] = [p1 + k2 * (le * r1 - rho2 * p1), p2 + k2 * (le * r2 - rho2 * p2),
+                       p3 + k2 * (le * r3 - rho2 * p3), p4 + k2 * (le * r4 - rho2 * p4),
+                       p5 + k2 * (le * r5 - rho2 * p5)]
+            zbars_next.append(zbar + filter_a * (z3d - zbar))
+            e2s.append(e2)
+            u = -lim if -lim > u else u                # min(max(u, -lim), lim)
+            out[i] = lim if lim < u else u
+        self.zbar, self.e2 = zbars_next, e2s    # new lists: the telemetry keeps them
         return out

@@ -119,24 +119,29 @@ class FaultObserver:
     def update(self, angle: np.ndarray, speed: np.ndarray, current: np.ndarray,
                ema_force: np.ndarray) -> None:
         """One 1 kHz step with the measured state, current and EMA force of both EMAs."""
+        self.update_of(angle.tolist(), speed.tolist(), current.tolist(), ema_force.tolist())
+
+    def update_of(self, angles: list[float], speeds: list[float], currents: list[float],
+                  forces: list[float]) -> None:
+        """:meth:`update` with the measurements as lists of floats."""
         # Written out for the fixed layer of RBF_UNITS Gaussians + the constant unit: this runs
         # 1000 times per simulated second and Python's loop, call and attribute overhead was
         # more than half its cost (issue #6 profile). The expressions and their order are
-        # those of GaussianRBF and of sum(psi * R), so the result is bit-identical to the loop.
+        # those of GaussianRBF and of sum(psi * R), so the result is bit-identical to the loop
+        # (sum starts from the int 0, and 0 + x is 0.0 + x; psi_0 * 1.0 is psi_0 exactly).
         ts = self.m.sample_period_s
         a1, a2, d1, d2, t1, t2, pw, kt_j, load_j = self._k
         w00, w01, w10, w11, g1, g2 = self._kw
         phi01, phi11, gam00, gam01, gam11 = self._zoh
         rscale, rk, (c1, c2, c3, c4, c5) = self._rbf
         tau, band = self.g.indicator_time_s, self.g.indicator_deadband
-        angles, speeds = angle.tolist(), speed.tolist()
-        currents, forces = current.tolist(), ema_force.tolist()
         if self.zhat is None:
             self.zhat = [[angles[i], speeds[i]] for i in range(2)]
         exp, copysign = math.exp, math.copysign
+        zhat, psi, fault, indicator = self.zhat, self.psi, self.fault, self.indicator
         for i in range(2):
             z1, z2 = angles[i], speeds[i]
-            zh1, zh2 = self.zhat[i]
+            zh1, zh2 = zhat[i]
             e1, e2 = zh1 - z1, zh2 - z2
             chi1 = copysign(abs(e1) ** pw + t1, e1) if e1 else 0.0
             chi2 = copysign(abs(e2) ** pw + t2, e2) if e2 else 0.0
@@ -144,29 +149,28 @@ class FaultObserver:
             r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
                                   exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
                                   exp(rk * (xn - c5) ** 2))
-            (p0, p1, p2, p3, p4, p5), (q0, q1, q2, q3, q4, q5) = self.psi[i]
-            comp1 = 0 + p0 * 1.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
-            comp2 = 0 + q0 * 1.0 + q1 * r1 + q2 * r2 + q3 * r3 + q4 * r4 + q5 * r5
+            (p0, p1, p2, p3, p4, p5), (q0, q1, q2, q3, q4, q5) = psi[i]
+            comp1 = 0.0 + p0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
+            comp2 = 0.0 + q0 + q1 * r1 + q2 * r2 + q3 * r3 + q4 * r4 + q5 * r5
             corr1, corr2 = d1 * chi1 + comp1, d2 * chi2 + comp2
             f2 = -(a2 * e2 + corr2)
-            self.fault[i] = [-(a1 * e1 + corr1), f2]
+            fault[i] = [-(a1 * e1 + corr1), f2]
             # zhat' = A zhat + h u + G - alpha e - correction, inputs held over the sample
             v1 = -a1 * e1 - corr1
             v2 = kt_j * currents[i] - load_j * forces[i] - a2 * e2 - corr2
-            self.zhat[i] = [zh1 + phi01 * zh2 + gam00 * v1 + gam01 * v2, phi11 * zh2 + gam11 * v2]
+            zhat[i] = [zh1 + phi01 * zh2 + gam00 * v1 + gam01 * v2, phi11 * zh2 + gam11 * v2]
             ew1 = (e1 * w00 + e2 * w10) * ts * g1                # (e^T W Gamma) ts
             ew2 = (e1 * w01 + e2 * w11) * ts * g2
-            self.psi[i] = [[p0 + 1.0 * ew1, p1 + r1 * ew1, p2 + r2 * ew1, p3 + r3 * ew1,
-                            p4 + r4 * ew1, p5 + r5 * ew1],
-                           [q0 + 1.0 * ew2, q1 + r1 * ew2, q2 + r2 * ew2, q3 + r3 * ew2,
-                            q4 + r4 * ew2, q5 + r5 * ew2]]
+            psi[i] = [[p0 + ew1, p1 + r1 * ew1, p2 + r2 * ew1, p3 + r3 * ew1,
+                       p4 + r4 * ew1, p5 + r5 * ew1],
+                      [q0 + ew2, q1 + r1 * ew2, q2 + r2 * ew2, q3 + r3 * ew2,
+                       q4 + r4 * ew2, q5 + r5 * ew2]]
             self.e[i] = [e1, e2]
             if tau > 0:
                 excess = abs(f2) - band if band else abs(f2)
-                self.indicator[i] += ts * ((excess if excess > 0 else 0.0)
-                                           - self.indicator[i] / tau)
+                indicator[i] += ts * ((excess if excess > 0 else 0.0) - indicator[i] / tau)
             else:
-                self.indicator[i] -= ts * f2
+                indicator[i] -= ts * f2
 
     @property
     def fault_estimate(self) -> list[float]:
