@@ -53,11 +53,17 @@ class AfsmcGains:
 
 
 def fuzzy_switch(x: float) -> float:
-    """Smooth sgn: rules N/Z/P on x with Gaussian sets (width 0.5) and consequents -1/0/+1."""
-    x = min(max(x, -1.0), 1.0)
-    w = [math.exp(-2.0 * (x - c) ** 2) for c in _SET]
-    return (w[2] - w[0]) / (w[0] + w[1] + w[2])
+    """Smooth sgn: rules N/Z/P on x with Gaussian sets (width 0.5) and consequents -1/0/+1.
+    The clamp min(max(x, -1.0), 1.0) is written as the comparisons it performs (builtin
+    min/max cost ~0.3 us a call; the same float for every x, -0.0 and NaN included)."""
+    x = -1.0 if -1.0 > x else x
+    x = 1.0 if 1.0 < x else x
+    exp = math.exp
+    w0, w1, w2 = exp(-2.0 * (x - _S0) ** 2), exp(-2.0 * (x - _S1) ** 2), exp(-2.0 * (x - _S2) ** 2)
+    return (w2 - w0) / (w0 + w1 + w2)
 
+
+_S0, _S1, _S2 = _SET
 
 # d fuzzy_switch / dx at 0: 8 e^-2 / (1 + 2 e^-2) (the Gaussians' slopes at the centre)
 SWITCH_SLOPE = 8.0 * math.exp(-2.0) / (1.0 + 2.0 * math.exp(-2.0))
@@ -79,6 +85,11 @@ class AfsmcControl:
             raise ValueError(f"switch_gain_ratio must be >= 0 (got {g.switch_gain_ratio})")
         self.eta = (SWITCH_SLOPE * g.gamma / (g.switch_gain_ratio * g.k_af)
                     if g.switch_gain_ratio > 0 else g.eta)        # 1/s
+        # per-sample constants, unpacked once (see step)
+        self._k = (g.f_ref_n, model.sample_period_s, g.surface_lambda, g.boundary_n, g.gamma,
+                   self.eta, g.k_af, model.current_limit_a,
+                   model.transmission_m_rad / model.torque_constant_n_m_a, self.kp, self.ki,
+                   self.kd)
         self.telemetry: dict[str, float | np.ndarray] = {}
         self.reset()
 
@@ -90,29 +101,33 @@ class AfsmcControl:
         self._out = np.zeros(2)
 
     def step(self, t: float, y: Measurements) -> np.ndarray:
-        g, m, ts = self.g, self.m, self.m.sample_period_s
-        e1 = float(y.tension_n[0] - y.tension_n[1]) - g.f_ref_n
+        # scalar floats; each 2-vector converted once (a numpy call costs ~1 us in the loop)
+        f_ref, ts, lam, s_b, gamma, eta, k_af, lim, ff, kp, ki, kd = self._k
+        t0, t1 = y.tension_n.tolist()
+        e1 = (t0 - t1) - f_ref
         self.int_e1 += e1 * ts
-        s = e1 + g.surface_lambda * self.int_e1
-        phi = fuzzy_switch(s / g.boundary_n)
-        self.k_hat = max(0.0, self.k_hat + ts * (g.gamma * abs(s) - self.eta * self.k_hat))
-        v = g.k_af * s + self.k_hat * phi
-        lim, ff = m.current_limit_a, m.transmission_m_rad / m.torque_constant_n_m_a
+        s = e1 + lam * self.int_e1
+        phi = fuzzy_switch(s / s_b)
+        k_hat = self.k_hat + ts * (gamma * abs(s) - eta * self.k_hat)
+        self.k_hat = k_hat = k_hat if k_hat > 0.0 else 0.0          # max(0.0, k_hat)
+        v = k_af * s + k_hat * phi
         speed, force = y.motor_speed_rad_s.tolist(), y.ema_force_n.tolist()
         errs = [-v - speed[0], v - speed[1]]
         prev = self.prev_err or errs
+        out, int_speed = self._out, self.int_speed
         for i in range(2):
             err = errs[i]
-            i_cmd = (ff * force[i] + self.kp * err + self.ki * self.int_speed[i]
-                     + self.kd * (err - prev[i]) / ts)
+            i_cmd = (ff * force[i] + kp * err + ki * int_speed[i]
+                     + kd * (err - prev[i]) / ts)
             if abs(i_cmd) >= lim:
-                i_cmd = math.copysign(lim, i_cmd)
+                i_cmd = lim if i_cmd > 0 else -lim        # copysign(lim, i_cmd): i_cmd != 0
                 if err * i_cmd < 0:
-                    self.int_speed[i] += err * ts
+                    int_speed[i] += err * ts
             else:
-                self.int_speed[i] += err * ts
-            self._out[i] = i_cmd
+                int_speed[i] += err * ts
+            out[i] = i_cmd
         self.prev_err = errs
-        self.telemetry["sliding_surface"] = s
-        self.telemetry["switching_gain"] = self.k_hat
-        return self._out
+        tel = self.telemetry
+        tel["sliding_surface"] = s
+        tel["switching_gain"] = k_hat
+        return out

@@ -38,6 +38,11 @@ class PidControl:
         w = 2 * np.pi * self.g.speed_bandwidth_hz
         self.kp_speed = model.motor_inertia_kg_m2 * w / model.torque_constant_n_m_a
         self.ki_speed = self.g.speed_integral_ratio * w * self.kp_speed
+        g, m, ts = self.g, model, model.sample_period_s
+        # per-sample constants, unpacked once (see step)
+        self._k = (g.f_ref_n, ts, ts / (g.derivative_filter_s + ts), g.kp_tension,
+                   g.ki_tension, g.kd_tension, m.current_limit_a,
+                   m.transmission_m_rad / m.torque_constant_n_m_a, self.kp_speed, self.ki_speed)
         self.telemetry: dict[str, float | np.ndarray] = {}
         self.reset()
 
@@ -49,25 +54,27 @@ class PidControl:
         self._out = np.zeros(2)
 
     def step(self, t: float, y: Measurements) -> np.ndarray:
-        # Scalar floats: at two channels, numpy's per-call overhead would dominate.
-        g, m, ts = self.g, self.m, self.m.sample_period_s
-        e = float(y.tension_n[0] - y.tension_n[1]) - g.f_ref_n
+        # Scalar floats: at two channels, numpy's per-call overhead would dominate (a numpy
+        # call on a 2-vector or its elements costs ~1 us in the loop, so the tensions are
+        # converted once).
+        f_ref, ts, d_gain, kp_t, ki_t, kd_t, lim, ff, kp, ki = self._k
+        t0, t1 = y.tension_n.tolist()
+        e = (t0 - t1) - f_ref
         de = 0.0 if self.prev_error is None else (e - self.prev_error) / ts
         self.prev_error = e
-        self.d_filt += ts / (g.derivative_filter_s + ts) * (de - self.d_filt)
+        self.d_filt += d_gain * (de - self.d_filt)
         self.int_tension += e * ts
-        v = g.kp_tension * e + g.ki_tension * self.int_tension + g.kd_tension * self.d_filt
-        lim, ff = m.current_limit_a, m.transmission_m_rad / m.torque_constant_n_m_a
+        v = kp_t * e + ki_t * self.int_tension + kd_t * self.d_filt
         speed, force = y.motor_speed_rad_s.tolist(), y.ema_force_n.tolist()
-        out = self._out
-        for i, omega_ref in enumerate((-v, v)):
-            err = omega_ref - speed[i]
-            i_cmd = ff * force[i] + self.kp_speed * err + self.ki_speed * self.int_speed[i]
+        out, int_speed = self._out, self.int_speed
+        for i in range(2):
+            err = (v if i else -v) - speed[i]          # omega_ref = (-v, v)
+            i_cmd = ff * force[i] + kp * err + ki * int_speed[i]
             if abs(i_cmd) >= lim:          # clamp: integrate only toward the unsaturated side
                 i_cmd = lim if i_cmd > 0 else -lim
                 if err * i_cmd < 0:
-                    self.int_speed[i] += err * ts
+                    int_speed[i] += err * ts
             else:
-                self.int_speed[i] += err * ts
+                int_speed[i] += err * ts
             out[i] = i_cmd
         return out
