@@ -123,15 +123,15 @@ class AfodstControl:
             return (s1 if s1 < 1.0 else 1.0), (s2 if s2 < 1.0 else 1.0)   # min(1.0, s)
         u_prev = self._u_prev or current   # the current held over the last sample
         floor = band * band / b1
-        fault, num, den = self.observer.fault, self._eta_num, self._eta_den
+        fault, nums, dens = self.observer.fault, self._eta_num, self._eta_den
         eta_hat, weights = [], []
         for i in range(2):
             f = fault[i][1]
             fx = f if abs(f) > band else 0.0
-            u = u_prev[i]
-            num[i] += a * (fx * u - num[i])
-            den[i] += a * (b1 * u * u - den[i])
-            eta = 1.0 + num[i] / (den[i] + floor)
+            u, num, den = u_prev[i], nums[i], dens[i]
+            nums[i] = num = num + a * (fx * u - num)
+            dens[i] = den = den + a * (b1 * u * u - den)
+            eta = 1.0 + num / (den + floor)
             eta = 0.0 if eta < 0.0 else eta                    # min(max(eta, 0.0), 1.0)
             eta = 1.0 if 1.0 < eta else eta
             eta_hat.append(eta)
