@@ -59,7 +59,8 @@ def fuzzy_switch(x: float) -> float:
     x = -1.0 if -1.0 > x else x
     x = 1.0 if 1.0 < x else x
     exp = math.exp
-    w0, w1, w2 = exp(-2.0 * (x - _S0) ** 2), exp(-2.0 * (x - _S1) ** 2), exp(-2.0 * (x - _S2) ** 2)
+    w0, w1 = exp(-2.0 * (x - _S0) ** 2.0), exp(-2.0 * (x - _S1) ** 2.0)
+    w2 = exp(-2.0 * (x - _S2) ** 2.0)
     return (w2 - w0) / (w0 + w1 + w2)
 
 

@@ -37,7 +37,7 @@ def memberships(x: float) -> list[float]:
     """Gaussian memberships of a normalized indicator in small/medium/large; beyond the
     'large' centre the input is held there (saturated)."""
     x = min(max(x, 0.0), _CENTRES[-1])
-    return [math.exp(-0.5 * ((x - c) / SET_WIDTH) ** 2) for c in _CENTRES]
+    return [math.exp(-0.5 * ((x - c) / SET_WIDTH) ** 2.0) for c in _CENTRES]
 
 
 _AT_ZERO = memberships(0.0)     # the healthier EMA's input is 0 by construction
@@ -64,8 +64,8 @@ def _memberships(x: float) -> tuple[float, float, float]:
     x = 0.0 if x < 0.0 else x                                         # max(x, 0.0)
     x = _C3 if _C3 < x else x                                         # min(x, centre 'large')
     exp = math.exp
-    return (exp(-0.5 * ((x - _C1) / SET_WIDTH) ** 2), exp(-0.5 * ((x - _C2) / SET_WIDTH) ** 2),
-            exp(-0.5 * ((x - _C3) / SET_WIDTH) ** 2))
+    return (exp(-0.5 * ((x - _C1) / SET_WIDTH) ** 2.0), exp(-0.5 * ((x - _C2) / SET_WIDTH) ** 2.0),
+            exp(-0.5 * ((x - _C3) / SET_WIDTH) ** 2.0))
 
 
 def _infer(g1, g2) -> float:

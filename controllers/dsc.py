@@ -103,9 +103,9 @@ class DynamicSurface:
         # 0 + x is 0.0 + x)
         rscale, rk, (c1, c2, c3, c4, c5) = self._rbf1
         exp, xn = math.exp, e1 / rscale
-        r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
-                              exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
-                              exp(rk * (xn - c5) ** 2))
+        r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2.0), exp(rk * (xn - c2) ** 2.0),
+                              exp(rk * (xn - c3) ** 2.0), exp(rk * (xn - c4) ** 2.0),
+                              exp(rk * (xn - c5) ** 2.0))
         p1, p2, p3, p4, p5 = self.psi1
         adapt = 0.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
         v0, v1 = carriage_velocity.tolist()
@@ -149,9 +149,9 @@ class DynamicSurface:
             gam = 1.0 / (w * w - e2c * e2c)
             gp1 = gam + 1.0
             xn = e2 / rscale                 # written out as in virtual_speeds
-            r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
-                                  exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
-                                  exp(rk * (xn - c5) ** 2))
+            r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2.0), exp(rk * (xn - c2) ** 2.0),
+                                  exp(rk * (xn - c3) ** 2.0), exp(rk * (xn - c4) ** 2.0),
+                                  exp(rk * (xn - c5) ** 2.0))
             p1, p2, p3, p4, p5 = psi2[i]
             adapt = 0.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
             s = gp1 * e2

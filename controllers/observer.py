@@ -146,9 +146,9 @@ class FaultObserver:
             chi1 = copysign(abs(e1) ** pw + t1, e1) if e1 else 0.0
             chi2 = copysign(abs(e2) ** pw + t2, e2) if e2 else 0.0
             xn = z2 / rscale                     # R = [1, Gaussians over the speed]
-            r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2), exp(rk * (xn - c2) ** 2),
-                                  exp(rk * (xn - c3) ** 2), exp(rk * (xn - c4) ** 2),
-                                  exp(rk * (xn - c5) ** 2))
+            r1, r2, r3, r4, r5 = (exp(rk * (xn - c1) ** 2.0), exp(rk * (xn - c2) ** 2.0),
+                                  exp(rk * (xn - c3) ** 2.0), exp(rk * (xn - c4) ** 2.0),
+                                  exp(rk * (xn - c5) ** 2.0))
             (p0, p1, p2, p3, p4, p5), (q0, q1, q2, q3, q4, q5) = psi[i]
             comp1 = 0.0 + p0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
             comp2 = 0.0 + q0 + q1 * r1 + q2 * r2 + q3 * r3 + q4 * r4 + q5 * r5

@@ -8,6 +8,11 @@ import math
 # out for this size.
 RBF_UNITS = 5
 
+# Squares in the controllers' Gaussians are d ** 2.0, not d * d: Python's float power calls the
+# C library's pow, which differs from the correctly rounded d * d in the last bit for ~0.1 % of
+# inputs (glibc 2.36), and the recorded results were computed with pow. The float exponent 2.0
+# takes the same path as the int 2 (float_pow converts it to 2.0) minus that conversion.
+
 
 class GaussianRBF:
     """Hidden layer R_j(x) = exp(-((x/s - c_j)/w)^2 / 2): ``n`` centres c_j evenly spread over
@@ -25,7 +30,7 @@ class GaussianRBF:
 
     def __call__(self, x: float) -> list[float]:
         xn, k = x / self.scale, self._k
-        return [math.exp(k * (xn - c) ** 2) for c in self.centres]
+        return [math.exp(k * (xn - c) ** 2.0) for c in self.centres]
 
     def constants(self) -> tuple[float, float, tuple[float, ...]]:
         """(scale, exponent factor, centres): for callers that write the layer out in a hot
