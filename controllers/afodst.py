@@ -123,8 +123,8 @@ class AfodstControl:
             return (s1 if s1 < 1.0 else 1.0), (s2 if s2 < 1.0 else 1.0)   # min(1.0, s)
         u_prev = self._u_prev or current   # the current held over the last sample
         floor = band * band / b1
-        fault, nums, dens = self.observer.fault, self._eta_num, self._eta_den
-        eta_hat, weights = [], []
+        fault, nums, dens, eta_hat = self.observer.fault, self._eta_num, self._eta_den, self.eta_hat
+        weights = []
         for i in range(2):
             f = fault[i][1]
             fx = f if abs(f) > band else 0.0
@@ -134,10 +134,9 @@ class AfodstControl:
             eta = 1.0 + num / (den + floor)
             eta = 0.0 if eta < 0.0 else eta                    # min(max(eta, 0.0), 1.0)
             eta = 1.0 if 1.0 < eta else eta
-            eta_hat.append(eta)
+            eta_hat[i] = eta
             q = eta / ef
             weights.append(q if q < 1.0 else 1.0)              # min(1.0, eta / floor)
-        self.eta_hat = eta_hat            # a new list each sample: telemetry keeps it
         self._u_prev = current
         return weights[0], weights[1]
 
@@ -162,8 +161,8 @@ class AfodstControl:
         tel["fault_indicator"] = tuple(indicator)          # snapshots: updated in place
         tel["allocation_mu"] = mu
         tel["fault_estimate"] = f_hat
-        tel["efficiency_estimate"] = self.eta_hat          # never updated in place
+        tel["efficiency_estimate"] = tuple(self.eta_hat)
         tel["speed_estimate"] = [zhat[0][1], zhat[1][1]]   # = obs.speed_estimate
-        tel["speed_reference"] = dsc.zbar                  # new lists each sample
-        tel["speed_tracking_error"] = dsc.e2
+        tel["speed_reference"] = tuple(dsc.zbar)
+        tel["speed_tracking_error"] = tuple(dsc.e2)
         return u

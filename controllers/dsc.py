@@ -136,8 +136,7 @@ class DynamicSurface:
          chi_a, chi_b, chi_c) = self._k2
         rscale, rk, (c1, c2, c3, c4, c5) = self._rbf2
         exp = math.exp
-        zbars, z3ds, out, psi2 = self.zbar, self.z3d, self._out, self.psi2
-        e2s, zbars_next = [], []
+        zbars, z3ds, out, psi2, e2s = self.zbar, self.z3d, self._out, self.psi2, self.e2
         for i in range(2):
             z3, zbar, z3d = speeds[i], zbars[i], z3ds[i]
             zbar_dot = (z3d - zbar) / theta_f
@@ -168,9 +167,8 @@ class DynamicSurface:
             psi2[i] = [p1 + k2 * (le * r1 - rho2 * p1), p2 + k2 * (le * r2 - rho2 * p2),
                        p3 + k2 * (le * r3 - rho2 * p3), p4 + k2 * (le * r4 - rho2 * p4),
                        p5 + k2 * (le * r5 - rho2 * p5)]
-            zbars_next.append(zbar + filter_a * (z3d - zbar))
-            e2s.append(e2)
+            zbars[i] = zbar + filter_a * (z3d - zbar)
+            e2s[i] = e2
             u = -lim if -lim > u else u                # min(max(u, -lim), lim)
             out[i] = lim if lim < u else u
-        self.zbar, self.e2 = zbars_next, e2s    # new lists: the telemetry keeps them
         return out
