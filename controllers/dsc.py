@@ -54,12 +54,6 @@ class DscGains:
     f_ref_n: float = 0.0
 
 
-def _sgn(x: float, boundary: float) -> float:
-    if boundary > 0:
-        return math.tanh(x / boundary)
-    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
-
-
 class DynamicSurface:
     def __init__(self, model: DesignModel, gains: DscGains | None = None):
         self.m = model
@@ -109,7 +103,7 @@ class DynamicSurface:
         p1, p2, p3, p4, p5 = self.psi1
         adapt = 0.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
         v0, v1 = carriage_velocity.tolist()
-        if boundary > 0:                                   # _sgn(e1, boundary)
+        if boundary > 0:                   # sgn, or tanh(x / boundary) (module docstring)
             sg = math.tanh(e1 / boundary)
         else:
             sg = 1.0 if e1 > 0 else (-1.0 if e1 < 0 else 0.0)
