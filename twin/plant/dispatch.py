@@ -88,8 +88,9 @@ _C_DISPATCH = _CALLBACK(_dispatch)       # kept alive for the process's lifetime
 def _c_slot() -> ctypes.c_void_p | None:
     """MuJoCo's ``mjcb_control`` global itself, in the ``libmujoco`` the bindings use, or None
     if it cannot be found or is not the one ``mujoco.set_mjcb_control`` writes (checked).
-    ctypes because the bindings offer only the setter, which costs ~3 us a call
-    (``set_mjcb_control`` with a ctypes pointer stores that very pointer in the slot)."""
+    ctypes because the bindings offer only the setter: a set and a clear through it cost
+    3.3 us, two writes of the C slot 0.27 us (``set_mjcb_control`` with a ctypes pointer
+    stores that very pointer in the slot)."""
     folder = os.path.dirname(mujoco.__file__)
     names = sorted(n for n in os.listdir(folder) if n.startswith(("libmujoco", "mujoco.dll")))
     previous = mujoco.get_mjcb_control()
