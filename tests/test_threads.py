@@ -151,3 +151,27 @@ def _run_arrays(p, name, faults, duration):
     r = twin.simulate(p, name, faults=faults, duration_s=duration, seed=3)
     return np.concatenate([r.tension_n.ravel(), r.current_cmd_a.ravel(), r.frame_qpos.ravel(),
                            r.min_segment_tension_n])
+
+
+def test_a_callback_set_during_a_run_is_in_the_slot_after_it():
+    """A callback a user sets while runs are in progress (here after a run's first chunk, with
+    the slot held throughout) is not called for the twin's data, and is MuJoCo's again
+    afterwards: in the C slot, not only in the bindings' record (the fast path's slot writes
+    had taken it out)."""
+    seen = []
+
+    def mine(m, d):
+        seen.append(d.time)
+
+    # compiled first: MuJoCo's compiler fails with a Python callable in the slot
+    m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><joint type='slide'/>"
+                                       "<geom size='.1'/></body></worldbody></mujoco>")
+    try:
+        with dispatch.held():            # as if another thread's run were in progress
+            twin.simulate(twin.preset("lab"), "pid", duration_s=0.03, chunk_s=0.01,
+                          on_chunk=lambda rec, k0, k1: k0 or mujoco.set_mjcb_control(mine))
+        assert seen == [] and mujoco.get_mjcb_control() is mine
+        mujoco.mj_step(m, mujoco.MjData(m), nstep=3)
+        assert len(seen) == 3
+    finally:
+        mujoco.set_mjcb_control(None)

@@ -20,9 +20,9 @@ reached (``mjcb_control`` of the bindings' own ``libmujoco``, checked at import)
 kept empty during runs and the dispatcher is written into it only from the start of a
 sample's stepping until its callback has run (:func:`step_firing`), counted so that threads
 compose: while any loop of the process is waiting for its sample's callback, the slot holds
-the dispatcher, which does nothing for the others' data. Where
-it cannot (:data:`FAST` False), the dispatcher sits in the slot throughout, as before; the
-results are the same either way.
+the dispatcher, which does nothing for the others' data. Where it cannot (:data:`FAST`
+False), the dispatcher sits in the slot throughout, as before; the results are the same
+either way.
 
 A registration's ``fire()`` runs when the data's time reaches its ``next_t`` (a sampled
 registration on the fast path: at the first step of each :func:`step_firing` call); exceptions
@@ -159,12 +159,13 @@ def _acquire() -> None:
 
 
 def _release() -> None:
-    """One user fewer (call with the lock held); the last gives the slot back, unless
-    someone put another callback there meanwhile."""
+    """One user fewer (call with the lock held); the last gives the slot back, or, if
+    someone set another callback meanwhile, installs that one again (with :data:`FAST` the
+    slot writes around samples have taken it out of the C slot)."""
     _holds[0] -= 1
     if _holds[0] == 0:
-        if mujoco.get_mjcb_control() is _TARGET:
-            mujoco.set_mjcb_control(_previous[0])
+        current = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(_previous[0] if current is _TARGET else current)
         _previous[0] = None
 
 
