@@ -40,8 +40,12 @@ def test_stepping_with_a_controller_gives_the_numbers_of_simulate(lab, plant):
     sim = twin.Simulation(p, "afodst", faults=faults, duration_s=duration, seed=3, plant=plant)
     y = sim.reset()
     np.testing.assert_array_equal(y.tension_n, ref.tension_n[0])
+    k = 0
     while not sim.done:
         y, info = sim.step()
+        np.testing.assert_array_equal(info["currents_a"], ref.current_cmd_a[k])
+        k += 1
+    assert np.any(ref.current_cmd_a != 0)
     _same(sim.rollout(), ref)
     assert info["sample"] == ref.samples_done and "allocation_mu" in info["telemetry"]
     with pytest.raises(RuntimeError, match="reset"):
@@ -56,6 +60,7 @@ def test_external_currents_replay_the_controllers_run(lab):
     for k in range(ref.samples_done):
         np.testing.assert_array_equal(y.tension_n, ref.tension_n[k])
         y, info = sim.step(ref.current_cmd_a[k])
+        np.testing.assert_array_equal(info["currents_a"], ref.current_cmd_a[k])
     _same(sim.rollout(), ref)
     assert info["time_s"] == pytest.approx(0.3)
 

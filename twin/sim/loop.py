@@ -119,7 +119,7 @@ class SampledLoop:
         self.u_rows: list[tuple] = []
         self.q_rows: list[tuple] = []
         self.min_rows: list[float] = []
-        self.rows_done = 0           # samples whose u and q rows are in the arrays
+        self.rows_done = 0           # samples whose appended rows are in the arrays
         # Telemetry rows are kept as the controller's own values (a tuple per sample) and
         # unpacked once in finish(): a numpy row write per key and sample cost ~0.35 us each.
         keys = list(rec.telemetry)
