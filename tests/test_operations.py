@@ -346,3 +346,50 @@ def test_every_shipped_scenario_passes_the_run_gate(path):
     the preset's trapezoid would not fit it."""
     sc = twin.Scenario.load(path)
     sc.validate(resources=True)
+
+
+@pytest.mark.parametrize("rope_m", [None, 100.0])
+def test_moving_tables_write_what_the_row_setters_write(lab, rope_m):
+    """The per-sample block copies of the moving drum (MujocoPlant.moving_tables) leave the
+    model bitwise as set_vertical_row + set_winding_row do: on the lab rig (one segment per
+    catenary: the drum-end elements next to the vertical ones) and on the deep shaft with a
+    100 m hanging rope (catenaries of several segments: offsets written by index)."""
+    if rope_m is None:
+        p = lab
+    else:
+        p = twin.preset("deep-shaft", rope_segments=4, vertical_rope_length_m=rope_m)
+    plant = MujocoPlant(p, 1e-4)
+    m = plant.model
+    side_by_side = plant.cat_drum_force[1] == plant.cat_drum_force[0] + 1
+    assert side_by_side == (rope_m is None)         # both layouts are exercised
+    rng = np.random.default_rng(1)
+    base = p.vertical_rope_length_m
+    l_v = base * (1.0 - 0.5 * rng.random((5, 2)))
+    delta = 0.01 * rng.standard_normal((5, 2))
+    writes = plant.moving_tables(l_v, delta)
+    rows = plant.vertical_length_table(l_v)
+    winding = plant.winding_table(delta)
+    for k in range(5):
+        plant.set_vertical_row(rows[k])
+        plant.set_winding_row(winding[k])
+        expect = (m.actuator_biasprm.copy(), m.tendon_armature.copy())
+        plant.set_vertical_row(rows[(k + 1) % 5])    # other values, then the tables' row k
+        plant.set_winding_row(winding[(k + 1) % 5])
+        for array, index, table in writes:
+            array[index] = table[k]
+        np.testing.assert_array_equal(m.actuator_biasprm, expect[0])
+        np.testing.assert_array_equal(m.tendon_armature, expect[1])
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "scenarios")
+                                        .glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_runs_its_first_samples(path):
+    """Each scenario in scenarios/ builds its plant and runs (its first 20 samples, without
+    its later events and faults): the gate above does not build the MJCF model, and a plant
+    layout of a shipped scenario (a 100 m hanging rope: catenaries of several segments)
+    once failed only at construction."""
+    d = Scenario.load(path).to_dict()
+    d.update(duration=0.02, events=[], faults=[])
+    d.pop("condition", None)
+    r = Scenario.from_dict(d).simulate()
+    assert r.samples_done == 20 and np.all(np.isfinite(r.tension_n))

@@ -254,15 +254,6 @@ class MujocoPlant:
         self._kc = (float(p.link_stiffness_n_m), float(p.link_damping_n_s_m),
                     float(p.ema_stiffness_n_m), float(p.ema_damping_n_s_m))
         self._vert = (_as_slice(self.vert_stretch), _as_slice(self.vert_mass))
-        lo = int(self.vert_force[0])
-        if not (np.array_equal(self.vert_force, np.arange(lo, lo + 2 * n)) and
-                self.cat_drum_force.tolist() == [lo + 2 * n, lo + 2 * n + 1] and
-                isinstance(self._vert[0], slice) and isinstance(self._vert[1], slice) and
-                self._vert[0].stop == self._vert[1].start and
-                np.array_equal(self.vert_weight, [self.vert_weight[0], self.vert_weight[0] + 1])):
-            raise RuntimeError("mjcf.build_xml's element order changed: moving_tables "
-                               "needs the vertical and drum-end catenary force elements, the "
-                               "stretch and mass tendons and the weights each contiguous")
         self._weight_bias = m.actuator_biasprm[_as_slice(self.vert_weight), 0]   # a view
         self._vert_bias = m.actuator_biasprm[_as_slice(self.vert_force), :3]     # a view
         self._bias0 = m.actuator_biasprm[:, 0]                                  # a view
@@ -479,26 +470,41 @@ class MujocoPlant:
 
     def moving_tables(self, l_v: np.ndarray, delta: np.ndarray) -> list[tuple]:
         """What :meth:`set_vertical_row` and :meth:`set_winding_row` write for vertical
-        lengths ``l_v`` and wound extra rope ``delta`` (n, 2), as (view into the model,
-        table (n, *view.shape)) pairs for three block copies per sample (where the two
-        methods' nine writes and the row slicing cost ~10 us a moving sample, most of it
-        the cold-cache cost of each numpy call after ``mj_step``): the force-element bias of
-        the vertical segments and, next to them (``mjcf.build_xml``'s order, checked at
-        construction), the drum-end catenary segments (their stiffness and damping columns
-        copied unchanged); the stretch and mass armatures, adjacent; the weights."""
+        lengths ``l_v`` and wound extra rope ``delta`` (n, 2), as (model array, index,
+        table (n, ...)) triples, ``array[index] = table[k]`` at a moving sample: block copies
+        where the elements are adjacent (the nine writes of the two methods and the row
+        slicing cost ~10 us a moving sample, most of it the cold-cache cost of each numpy
+        call after ``mj_step``). The vertical segments' force-element bias [-k o, -k, -c] is
+        one block, and so are the drum-end catenary segments next to it when each catenary is
+        one segment (their stiffness and damping columns are copied unchanged); with longer
+        catenaries (a short hanging rope: more segments per span) their offsets are written
+        by index. The stretch and mass armatures are one block when adjacent; the weights."""
         m, n2 = self.model, 2 * self._n
         vt = self.vertical_length_table(l_v)
         n = len(vt)
-        lo = int(self.vert_force[0])
-        block = m.actuator_biasprm[lo:lo + n2 + 2, :3]                        # a view
-        bias = np.empty((n, n2 + 2, 3))
-        bias[:, :n2] = vt[:, :3 * n2].reshape(n, n2, 3)
-        bias[:, n2:, 0] = self.winding_table(delta)
-        bias[:, n2:, 1:] = block[n2:, 1:]
+        bias, lo = m.actuator_biasprm, int(self.vert_force[0])
+        vert_bias = vt[:, :3 * n2].reshape(n, n2, 3)
+        winding = self.winding_table(delta)
+        writes: list[tuple] = []
+        contiguous = np.array_equal(self.vert_force, np.arange(lo, lo + n2))
+        if contiguous and self.cat_drum_force.tolist() == [lo + n2, lo + n2 + 1]:
+            block = np.empty((n, n2 + 2, 3))
+            block[:, :n2] = vert_bias
+            block[:, n2:, 0] = winding
+            block[:, n2:, 1:] = bias[lo + n2:lo + n2 + 2, 1:3]
+            writes.append((bias, (slice(lo, lo + n2 + 2), slice(0, 3)), block))
+        else:
+            writes.append((bias, (_as_slice(self.vert_force), slice(0, 3)), vert_bias))
+            writes.append((bias, (self.cat_drum_force, 0), winding))
         stretch, mass = self._vert
-        return [(block, bias),
-                (m.tendon_armature[stretch.start:mass.stop], vt[:, 3 * n2:5 * n2]),
-                (self._weight_bias, vt[:, 5 * n2:])]
+        if isinstance(stretch, slice) and isinstance(mass, slice) and stretch.stop == mass.start:
+            writes.append((m.tendon_armature, slice(stretch.start, mass.stop),
+                           vt[:, 3 * n2:5 * n2]))
+        else:
+            writes.append((m.tendon_armature, stretch, vt[:, 3 * n2:4 * n2]))
+            writes.append((m.tendon_armature, mass, vt[:, 4 * n2:5 * n2]))
+        writes.append((bias, (_as_slice(self.vert_weight), 0), vt[:, 5 * n2:]))
+        return writes
 
     def set_vertical_lengths(self, l_v: np.ndarray) -> None:
         """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow."""
@@ -597,8 +603,8 @@ class MujocoPlant:
     def apply(self, k: int) -> None:
         self._ctrl[self.drum_servo] = self._drum_ctrl[k]
         if self._moving[k]:
-            for view, table in self._moving_writes:
-                view[...] = table[k]
+            for array, index, table in self._moving_writes:
+                array[index] = table[k]
         if self._loading[k]:
             self.set_payload(self._payload[k])
         if self._guide is not None:
