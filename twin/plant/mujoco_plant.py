@@ -242,17 +242,19 @@ class MujocoPlant:
         per_side = SENSORS_PER_SIDE if self.has_rotors else SENSORS_PER_SIDE - 2
         self._sd = self.data.sensordata[self.sensor0:self.sensor0 + 2 * per_side]
         self._sd = self._sd.reshape(2, per_side)
-        # measurements (rows tension, angle, speed, position, velocity, force, current: the
-        # Measurements field order) from the sensors of each side (mjcf.build_xml's order:
-        # link stretch and rate, EMA stretch and rate, rotor angle and speed, carriage
-        # position and velocity) and the actuator state (the current): see measure()
+        # measurements = W @ sensors: rows tension, angle, speed, position, velocity, force
+        # (Measurements field order), the current is copied from the actuator state
         self._buf = np.zeros((7, 2))
-        self._flat = self._buf.reshape(-1)        # a view
         self.meas = Measurements.view(self._buf)
         self._q_ids = (int(self.skip_qpos), int(self.roll_qpos),
                        int(self.drum_qpos) if self.has_drum else -1)
-        self._kc = (float(p.link_stiffness_n_m), float(p.link_damping_n_s_m),
-                    float(p.ema_stiffness_n_m), float(p.ema_damping_n_s_m))
+        if self.has_rotors:
+            w = np.zeros((6, SENSORS_PER_SIDE))
+            w[0, 0], w[0, 1] = p.link_stiffness_n_m, p.link_damping_n_s_m
+            w[1, 4] = w[2, 5] = w[3, 6] = w[4, 7] = 1.0
+            w[5, 2], w[5, 3] = p.ema_stiffness_n_m, p.ema_damping_n_s_m
+            self._w = w
+            self._sd_t = self._sd.T
         self._vert = (_as_slice(self.vert_stretch), _as_slice(self.vert_mass))
         self._weight_bias = m.actuator_biasprm[_as_slice(self.vert_weight), 0]   # a view
         self._vert_bias = m.actuator_biasprm[_as_slice(self.vert_force), :3]     # a view
@@ -371,16 +373,18 @@ class MujocoPlant:
     def measure(self) -> Measurements:
         """Fill the (reused) measurement record from the sensors; see controllers.base.
         F_cn = max(0, k_cn stretch + c_cn rate) (the load cell: the link element's force);
-        F_ema = k_ema (stretch - offset) + c rate. Scalar form, one list in and one tuple
-        out (bitwise the former ``W @ sensors``: the same products and sums): each numpy call
-        costs ~3x its warm time right after ``mj_step`` (measured: the matmul form added
-        ~17 us to a lab sample, this one ~13)."""
+        F_ema = k_ema (stretch - offset) + c rate. As one small matmul: written in scalar
+        form (k s0 + c s1, ...) it costs ~4 us less a lab sample but is not bitwise the same
+        (numpy's matmul rounds differently, e.g. by fused multiply-adds: 2.2 % of random
+        inputs differ in the last bit, enough to move a 100 s deep-shaft run's results), so
+        the recorded results keep this form."""
         buf = self._buf
-        (s0, s1, s2, s3, s4, s5, s6, s7), (r0, r1, r2, r3, r4, r5, r6, r7) = self._sd.tolist()
-        k, c, ke, ce = self._kc
-        t0, t1 = k * s0 + c * s1, k * r0 + c * r1
-        self._flat[:12] = (t0 if not t0 < 0.0 else 0.0, t1 if not t1 < 0.0 else 0.0,
-                           s4, r4, s5, r5, s6, r6, s7, r7, ke * s2 + ce * s3, ke * r2 + ce * r3)
+        np.matmul(self._w, self._sd_t, out=buf[:6])
+        tension = buf[0]
+        if tension[0] < 0.0:               # the links' clamp (scalar tests: ~10x cheaper
+            tension[0] = 0.0               # than a ufunc on two numbers)
+        if tension[1] < 0.0:
+            tension[1] = 0.0
         if self._ema_offset:
             buf[5] -= self.p.ema_stiffness_n_m * self.ema_springlength
         buf[6] = self._act
