@@ -130,9 +130,8 @@ def step_firing(model: mujoco.MjModel, data: mujoco.MjData, reg: Registration,
         mujoco.mj_step(model, data, nstep=nstep)
         return
     with _lock:
-        _firing[0] += 1
         reg.armed = True
-        _SLOT.value = _ADDRESS
+        _fill_slot()
     try:
         mujoco.mj_step(model, data, nstep=nstep)
     finally:
@@ -143,9 +142,20 @@ def step_firing(model: mujoco.MjModel, data: mujoco.MjData, reg: Registration,
 def _disarm(reg: Registration) -> None:
     with _lock:
         reg.armed = False
-        _firing[0] -= 1
-        if not _firing[0]:
-            _SLOT.value = None
+        _empty_slot()
+
+
+def _fill_slot() -> None:
+    """One more reason for the dispatcher in the C slot (call with the lock held)."""
+    _firing[0] += 1
+    _SLOT.value = _ADDRESS
+
+
+def _empty_slot() -> None:
+    """One reason fewer (call with the lock held); the last empties the C slot."""
+    _firing[0] -= 1
+    if not _firing[0]:
+        _SLOT.value = None
 
 
 def _acquire() -> None:
@@ -210,17 +220,14 @@ def owning(data: mujoco.MjData, fire: Callable[[], None] | None = None,
         _entries[key] = reg
         _acquire()
         if steady:
-            _firing[0] += 1
-            _SLOT.value = _ADDRESS
+            _fill_slot()
     try:
         yield reg
     finally:
         with _lock:
             _entries.pop(key, None)
             if steady:
-                _firing[0] -= 1
-                if not _firing[0]:
-                    _SLOT.value = None
+                _empty_slot()
             _release()
 
 
