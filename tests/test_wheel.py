@@ -56,19 +56,20 @@ def test_the_wheel_runs_outside_the_source_tree_bitwise_as_the_source(installed)
 def test_package_data_ships(installed):
     venv, env, work = installed
     code = ("import json; from twin.gains import store; from twin.io.scenario import "
-            "builtin_scenarios; from importlib import resources; "
+            "builtin_scenarios; from twin import shipped; "
             "print(json.dumps([store.stored_controllers(), "
             "sorted(builtin_scenarios())] + [sorted(p.name for p in "
-            "resources.files('twin').joinpath(d).iterdir()) for d in ('models', "
-            "'scenarios')]))")
+            "shipped.folder(d).iterdir()) for d in ('models', 'scenarios')] + "
+            "[str(shipped.folder('models'))]))")
     out = subprocess.run([str(venv / "bin" / "python"), "-c", code], cwd=work, env=env,
                          capture_output=True, text=True, check=True)
-    gains, scenarios, models, scenario_files = json.loads(out.stdout)
+    gains, scenarios, models, scenario_files, where = json.loads(out.stdout)
+    assert str(venv) in where                    # the installed package data, not the tree
     assert gains == ["afodst", "afsmc", "pid"]
     assert scenarios == sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
     assert set(models) >= {p.name for p in (ROOT / "models").glob("*.xml")}
-    # every file of the two folders twin/models and twin/scenarios link to ships, whatever
-    # its extension (package data names the folders, not file types)
+    # every file of the top-level models/ and scenarios/ ships (as twin/models, twin/scenarios),
+    # whatever its extension (package data names the folders, not file types)
     assert set(models) >= {p.name for p in (ROOT / "models").iterdir() if p.is_file()}
     assert set(scenario_files) >= {p.name for p in (ROOT / "scenarios").iterdir()
                                    if p.is_file()}
@@ -76,3 +77,25 @@ def test_package_data_ships(installed):
                           "lab_condition4_stuck", "--duration", "4.5", "--json", "-"],
                          cwd=work, env=env, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
+
+
+def test_the_wheel_lists_every_package_and_nothing_outside_twin(installed):
+    """pyproject lists its packages (two are data folders mapped by package-dir): the list is
+    every package setuptools finds plus those two, and the wheel installs nothing beside
+    ``twin`` and ``controllers`` (no top-level ``models/`` in site-packages)."""
+    import tomllib
+
+    from setuptools import find_packages
+
+    listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = find_packages(str(ROOT), include=["twin", "twin.*", "controllers", "controllers.*"])
+    assert sorted(listed["packages"]) == sorted([*found, *listed["package-dir"]])
+    assert listed["package-dir"] == {"twin.models": "models", "twin.scenarios": "scenarios"}
+    venv, env, work = installed
+    out = subprocess.run([str(venv / "bin" / "python"), "-c",
+                          "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                         cwd=work, env=env, capture_output=True, text=True, check=True)
+    site = Path(out.stdout.strip())
+    top = sorted(p.name for p in site.iterdir() if not p.name.endswith(".dist-info")
+                 and not p.name.startswith(("_", ".")) and p.suffix != ".pth")
+    assert top == ["controllers", "twin"]

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass, field, replace
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from controllers import registry
+from twin import shipped
 from twin.api import simulate
 from twin.errors import BadInput
 from twin.plant.faults import FAULT_KEYS, KINDS, Fault, condition_faults
@@ -367,7 +367,7 @@ def parse(data: dict[str, Any], base: Path | None = None) -> Scenario:
 
 def builtin_scenarios() -> dict[str, Path]:
     """The scenarios shipped with the package (``scenarios/``), by name (file stem)."""
-    folder = resources.files("twin").joinpath("scenarios")
+    folder = shipped.folder("scenarios")
     return {Path(str(f)).stem: Path(str(f)) for f in folder.iterdir()
             if str(f).endswith(".toml")}
 
