@@ -2,11 +2,15 @@
 no cycles, and controllers/ knows nothing of the twin."""
 
 import ast
+import subprocess
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"twin.errors": 0, "twin.files": 0, "twin.pool": 0, "twin.plant": 1, "twin.sim": 2,
-          "twin.gains": 3, "twin.api": 4, "twin.studies": 5, "twin.io": 6, "twin.gym": 7, "twin": 8}
+LAYERS = {"twin.errors": 0, "twin.files": 0, "twin.pool": 0, "twin.shipped": 0, "twin.plant": 1,
+          "twin.sim": 2, "twin.gains": 3, "twin.api": 4, "twin.studies": 5, "twin.io": 6,
+          "twin.gym": 7, "twin": 8}
 
 
 def _layer(module: str) -> int:
@@ -52,3 +56,24 @@ def test_controllers_do_not_import_the_twin():
     for path in (ROOT / "controllers").rglob("*.py"):
         assert not any(m == "twin" or m.startswith("twin.") or m == "mujoco"
                        for m in _imports(path)), path
+
+
+def test_the_shipped_folders_are_the_top_level_ones_and_no_links_are_tracked():
+    """models/ and scenarios/ are read from the tree's top level (installed, they are the
+    data-only packages twin.models and twin.scenarios, tests/test_wheel.py); the tree holds
+    real folders, not links (a link breaks a clone on a file system without them)."""
+    from twin import shipped
+    from twin.io.scenario import builtin_scenarios
+
+    for name in shipped.FOLDERS:
+        assert Path(str(shipped.folder(name))) == ROOT / name
+    assert sorted(builtin_scenarios()) == sorted(p.stem for p in (ROOT / "scenarios")
+                                                 .glob("*.toml"))
+    with pytest.raises(ValueError, match="no shipped folder 'gains'"):
+        shipped.folder("gains")
+    staged = subprocess.run(["git", "ls-files", "-s"], cwd=ROOT, capture_output=True,
+                            text=True)
+    if staged.returncode == 0:                      # a git checkout (not an sdist)
+        links = [line.split("\t")[1] for line in staged.stdout.splitlines()
+                 if line.startswith("120000")]
+        assert links == []

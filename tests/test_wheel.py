@@ -19,9 +19,10 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """A fresh virtual environment with the wheel installed (dependencies borrowed from this
-    environment through PYTHONPATH, so nothing is downloaded)."""
+    environment through PYTHONPATH, so nothing is downloaded). The wheel is built from the
+    sdist, as pip does from a source release, so the sdist's contents are checked too."""
     tmp = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir",
+    subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir",
                     str(tmp / "dist"), str(ROOT)], check=True, capture_output=True)
     (wheel,) = (tmp / "dist").glob("hoist_twin-*.whl")
     venv = tmp / "venv"
