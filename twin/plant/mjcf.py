@@ -33,6 +33,10 @@ Physics (SPEC Sec. 2-4, N = ``rope_segments`` per span):
   constant-bias actuator), so the exported MJCF carries them.
 * EMA: rotor hinge with a current-lag motor (``filterexact``, gear 1.5 p psi_f), screw link
   tendon ``z_bc z_gb theta_hs - d_s`` with stiffness k_ema.
+* End stops (``carriage_stroke_m`` > 0): a fixed tendon ``{side}_end_stop`` = d_s with a
+  dead-band spring, zero force for |d_s| <= stroke, ``end_stop_stiffness_n_m`` times the
+  excess beyond it (an elastic buffer; undamped, because a tendon's damping would act inside
+  the band too).
 * Skip on guide rails: vertical slide + roll hinge; the tension links are tendons
   ``d_cn(i) - (y_k -+ (b/2) phi_k)``: SPEC Sec. 3's small-angle attachment kinematics.
   The load offset enters as the static moment ``-m_k g e_k`` on the roll joint.
@@ -74,6 +78,7 @@ class BuildOptions:
 
     drum_held: bool = False
     rotors_held: bool = False
+    stops_engaged: bool = False      # end-stop springs about d_s = 0: omega_max's upper bound
 
 
 FREE = BuildOptions()
@@ -307,6 +312,16 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
                         f'damping="{_g(p.ema_damping_n_s_m)}" springlength="0"'))
         L.append(_fixed(f"{side}_static_weight", static_weight_forces(p, side, opts)))
         L.append(_fixed(f"{side}_vertical_rope_weight", vertical_weight_pattern(p, side)))
+    if p.carriage_stroke_m > 0:
+        # end stops: a spring with a dead band (MuJoCo: zero force while springlength[0] <=
+        # length <= springlength[1], k times the excess outside), no damping (a tendon's
+        # damping would act inside the band too); last, so no other index moves
+        band = "0 0" if opts.stops_engaged else \
+            f"{_g(-p.carriage_stroke_m)} {_g(p.carriage_stroke_m)}"
+        for side in SIDES:
+            L.append(_fixed(f"{side}_end_stop", {f"{side}_carriage_slide": 1.0},
+                            f'stiffness="{_g(p.end_stop_stiffness_n_m)}" '
+                            f'springlength="{band}"'))
     L.append('  </tendon>')
 
     # ---- actuators ----

@@ -24,7 +24,7 @@ from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import FREE, SIDES, BuildOptions, Keyframe, build_xml
 from twin.plant.params import PlantParams
 from twin.plant.profile import DrumSchedule, guide_law
-from twin.plant.rope import check_taut
+from twin.plant.rope import check_stops, check_taut
 
 # Default dt: omega_max dt <= 0.25 (the highest mode sampled >= 25 times per period). Set by
 # the accuracy of the friction closed loop, not by the modes (0.5 keeps those within ~1 %):
@@ -85,12 +85,14 @@ def highest_frequency_rad_s(p: PlantParams, wound_m: float | None = None) -> flo
     shortest vertical rope of the run, where segments are stiffest: ``wound_m`` of rope wound
     onto the left compartment at most (the right one winds (1 + eps_r) as much), default the
     parameter set's hoisting distance (its trapezoid). Cached per parameter set and wound
-    length: a run's checks and its plant ask for the same one."""
+    length: a run's checks and its plant ask for the same one. With end stops, they are
+    taken as engaged (an engaged stop only adds stiffness, so this bounds both cases)."""
     wound = p.hoist_distance_m
     if wound_m is not None:
         wound = max(wound_m, wound_m * (1.0 + p.drum_radius_mismatch))
     shortest = dataclasses.replace(p, vertical_rope_length_m=p.vertical_rope_length_m - wound)
-    m = dispatch.compile_xml(build_xml(shortest, 1e-4))
+    opts = BuildOptions(stops_engaged=True) if p.carriage_stroke_m > 0 else FREE
+    m = dispatch.compile_xml(build_xml(shortest, 1e-4, opts))
     k, mass = stiffness_and_mass(m)
     w2 = scipy.linalg.eigh(k, mass, eigvals_only=True)
     return math.sqrt(max(w2.max(), 0.0))
@@ -234,6 +236,9 @@ class MujocoPlant:
             self.drum_dof = m.jnt_dofadr[_id(m, T.mjOBJ_JOINT, "drum_hinge")]
             self.drum_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "drum_hinge")]
         self.skip_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_slide")]
+        self.carriage_qpos = np.array([m.jnt_qposadr[_id(m, T.mjOBJ_JOINT,
+                                                         f"{s}_carriage_slide")]
+                                       for s in SIDES])
         self.roll_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_roll")]
         self._ctrl = self.data.ctrl
         self.transmission = np.ones(2)           # f_af3 per side
@@ -332,6 +337,7 @@ class MujocoPlant:
             m.dof_frictionloss[:] = saved
             m.actuator_forcelimited[:] = limited
         check_taut(self.p, forces)
+        check_stops(self.p, d.qpos[self.carriage_qpos])
         drum_torque = 0.0
         if self.has_drum:
             drum_torque = -resid[self.drum_dof]

@@ -74,7 +74,7 @@ from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import drum_servo_gains
 from twin.plant.params import PlantParams
 from twin.plant.profile import DrumSchedule, guide_law
-from twin.plant.rope import SIDES, Linear, catenary_segments, check_taut
+from twin.plant.rope import SIDES, Linear, catenary_segments, check_stops, check_taut
 
 METHODS = ("expm", "Radau", "BDF", "LSODA")
 RTOL = 1e-8
@@ -261,6 +261,18 @@ class OdeModel:
                                 [c_cat[1]] * (ncat // 2) + [p.link_damping_n_s_m] * 2)
         self.o_vertical = np.repeat([rope.vertical_offset(p, 0), rope.vertical_offset(p, 1)],
                                     p.rope_segments)
+        # End stops (carriage_stroke_m > 0) are one-sided elements of the same kind, after the
+        # rope's: stretch +d_s (upper stop) and -d_s (lower), natural length the stroke,
+        # stiffness end_stop_stiffness_n_m, no damping; they start free (``default_mode``).
+        self.rope_elements = len(self.elements)
+        if p.carriage_stroke_m > 0:
+            stops = [sign * t0.vector({f"{side}_carriage_slide": 1.0})
+                     for side in SIDES for sign in (1.0, -1.0)]
+            self.elements = np.vstack([self.elements, *stops])
+            self.element_side = np.concatenate([self.element_side, [0, 0, 1, 1]])
+            self.k_fixed = np.concatenate([self.k_fixed, [p.end_stop_stiffness_n_m] * 4])
+            self.c_fixed = np.concatenate([self.c_fixed, np.zeros(4)])
+        self.default_mode = np.arange(len(self.elements)) < self.rope_elements
         for side in SIDES:
             d0.add_square(p.motor_damping_n_m_s_rad, {f"{side}_rotor_hinge": 1.0})
         u0.add_square(p.guide_stiffness_n_m_rad, {"skip_roll": 1.0})
@@ -334,6 +346,7 @@ class OdeModel:
             k[i * n:(i + 1) * n] = rope.stiffness(p, l_seg, i)
             c[i * n:(i + 1) * n] = rope.damping(p, l_seg, i)
         o[self.vertical_elements] = self.o_vertical
+        o[self.rope_elements:] = p.carriage_stroke_m          # the end stops, if any
         for i, d in enumerate(delta):
             o[self.first_catenary_element[i]] = -d
         return k, c, o
@@ -343,12 +356,15 @@ class OdeModel:
                  taut: np.ndarray | None = None, payload_kg: float = 0.0
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, K) for vertical rope lengths ``l_v`` with the tension-only elements
-        ``taut`` (default all) carrying their stiffness and damping; with ``servo`` the
-        drum's PD servo is included in C and K (the closed drum loop)."""
+        ``taut`` (default: the rope's all taut, the end stops free) carrying their stiffness
+        and damping; with ``servo`` the drum's PD servo is included in C and K (the closed
+        drum loop)."""
         p = self.p
         l_v = list(l_v)
         m, c, k = self.m0.copy(), self.c0.copy(), self.k0.copy()
         ke, ce, _ = self.element_laws(l_v)
+        if taut is None and self.rope_elements < len(ke):
+            taut = self.default_mode
         if taut is not None:
             ke, ce = ke * taut, ce * taut
         s = self.elements
@@ -463,7 +479,7 @@ class OdePlant:
         self.x = np.zeros(self.nx)
         self.l_v = np.array([rope.vertical_length(p, 0), rope.vertical_length(p, 1)])
         self.payload = 0.0
-        self.taut = np.ones(len(mo.elements), dtype=bool)
+        self.taut = mo.default_mode.copy()
         self.mode_switches = 0               # taut/slack switches located inside intervals
         self.delta = np.zeros(2)
         self.f_af3 = np.ones(2)
@@ -498,7 +514,8 @@ class OdePlant:
         resid = f - k @ q
         x = np.zeros(self.nx)
         x[:self.n] = q
-        check_taut(self.p, mo.element_forces(x, self.l_v, self.delta))
+        check_taut(self.p, mo.element_forces(x, self.l_v, self.delta)[:mo.rope_elements])
+        check_stops(self.p, q[mo.carriage])
         self.hold_torque = float(-resid[mo.drum])
         current = -resid[mo.rotor] / self.p.torque_constant_n_m_a
         self._dirty = True
@@ -522,9 +539,10 @@ class OdePlant:
                              0.0) for lv in mo.link_vectors])
 
     def segment_forces(self) -> np.ndarray:
-        """Forces of every tension-only element now (segments: vertical, catenary; then the
-        links), N."""
-        return np.maximum(self.model.element_forces(self.x, self.l_v, self.delta), 0.0)
+        """Forces of every tension-only rope element now (segments: vertical, catenary; then
+        the links), N."""
+        forces = self.model.element_forces(self.x, self.l_v, self.delta)
+        return np.maximum(forces[:self.model.rope_elements], 0.0)
 
     def min_segment_force(self) -> float:
         return float(self.segment_forces().min())

@@ -129,6 +129,13 @@ class PlantParams:
                                   low=1e3, strict=False, high=1e11)
     ema_damping_n_s_m: float = _f(200.0, "A: ~5 % structural damping of the carriage mode",
                                   strict=False, high=1e8)
+    carriage_stroke_m: float = _f(0.0, "A: end stops (buffers on the guide frame) at d_s = "
+                                       "+-this; 0 = no end stops, as in the paper's model",
+                                  strict=False, high=100.0)
+    end_stop_stiffness_n_m: float = _f(2e6, "A: buffer stiffness, as stiff as the EMA's screw "
+                                            "and supports (k_ema); elastic (the EMA link's "
+                                            "damping still acts); used with carriage_stroke_m",
+                                       low=1e3, strict=False, high=1e11)
     motor_inertia_kg_m2: float = _f(4e-5, "A: J_hs, 400 W servo rotor (~2.6e-5) + gearbox input",
                                     low=1e-7, strict=False, high=100.0)
     motor_damping_n_m_s_rad: float = _f(1e-3, "A: B_hs, motor + gearbox viscous drag",
@@ -253,6 +260,7 @@ DEEP_SHAFT = PlantParams(
     carriage_mass_kg=25000.0,            # sheave + bearings + carriage
     ema_stiffness_n_m=2e8,               # heavy screw jack + frame
     ema_damping_n_s_m=2.2e5,             # ~5 % of the carriage mode
+    end_stop_stiffness_n_m=2e8,          # as k_ema (no end stops unless carriage_stroke_m > 0)
     motor_inertia_kg_m2=0.05,            # 30 kW class PMSM
     motor_damping_n_m_s_rad=0.05,
     motor_pole_pairs=4,

@@ -32,6 +32,7 @@ Coordinates are material displacements along the rope, positive toward the drum.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,3 +181,16 @@ def check_taut(p: PlantParams, forces: np.ndarray) -> None:
             "plant_overrides.load_offset_m"
         raise BadInput(key, "leaves a rope slack at rest (the static equilibrium needs a "
                             f"push of {-forces.min():.4g} N from a rope element)")
+
+
+def check_stops(p: PlantParams, carriage_m: Iterable[float]) -> None:
+    """Refuse a static equilibrium with a carriage beyond its end stop (``carriage_stroke_m``
+    smaller than the carriage's static displacement): the equilibrium is solved with the
+    stops free, as they are in every run that starts between them."""
+    if p.carriage_stroke_m <= 0:
+        return
+    worst = max(abs(float(d)) for d in carriage_m)
+    if worst > p.carriage_stroke_m:
+        raise BadInput("plant_overrides.carriage_stroke_m",
+                       f"{p.carriage_stroke_m:g} m is less than the carriages' static "
+                       f"displacement {worst:.4g} m: they would rest on their end stops")
