@@ -230,3 +230,18 @@ def test_an_operation_on_the_lab_takes_the_lab_defaults(tmp_path):
     assert spec.preset == "lab" and spec.window_s == campaign.DEFAULT_WINDOW_S
     assert spec.magnitudes == campaign.DEFAULT_MAGNITUDES
     assert [(o.name, o.onsets_s) for o in spec.operations] == [("lab_trip", (1.0, 4.0))]
+
+
+def test_the_committed_deep_table_keeps_its_operation_fingerprints():
+    """Parameters of a feature that is off (end stops at carriage_stroke_m = 0) do not enter
+    the fingerprint: the committed deep-shaft table's rows stay resumable when such a
+    parameter is added; turning the feature on makes another operation."""
+    from twin.io.cli import _operation
+    rows = list(csv.DictReader((ROOT / "docs" / "campaign" / "deep_shaft.csv").open()))
+    stored = {r["operation"]: r["operation_id"] for r in rows}
+    assert stored
+    for name, fingerprint in stored.items():
+        op, _ = _operation(name, "deep-shaft")
+        assert op.fingerprint == fingerprint
+        stops = dataclasses.replace(op, params=op.params.replace(carriage_stroke_m=0.5))
+        assert stops.fingerprint != fingerprint

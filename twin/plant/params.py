@@ -451,6 +451,13 @@ def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
                                                  ": the load must hang between the ropes")
 
 
+def inert_fields(p: PlantParams) -> set[str]:
+    """Fields that cannot affect a run of ``p``: an optional feature's parameters while it is
+    off (end stops with ``carriage_stroke_m`` = 0). Left out of fingerprints, so a parameter
+    set keeps its fingerprint from before the feature existed."""
+    return {"carriage_stroke_m", "end_stop_stiffness_n_m"} if p.carriage_stroke_m == 0 else set()
+
+
 def sources() -> dict[str, str]:
     return {name: f.metadata["source"] for name, f in FIELDS.items()}
 

@@ -48,7 +48,7 @@ from twin.errors import BadInput, SimulationFailed
 from twin.files import atomic_path
 from twin.gains.factory import make_controller
 from twin.plant.faults import ACTUATORS, KINDS, Fault
-from twin.plant.params import PRESETS, PlantParams, design_model
+from twin.plant.params import PRESETS, PlantParams, design_model, inert_fields
 from twin.plant.profile import Event, Profile
 from twin.sim.metrics import REGULATION_LIMIT, json_value
 from twin.sim.runner import RunFields, check_run, run
@@ -161,7 +161,9 @@ class Operation:
     def fingerprint(self) -> str:
         """12 hex digits of what the run is (not its name or onsets): a table's rows of an
         operation that has since changed are not reused."""
-        data = {"params": dataclasses.asdict(self.params), "duration_s": self.duration_s,
+        params = {k: v for k, v in dataclasses.asdict(self.params).items()
+                  if k not in inert_fields(self.params)}
+        data = {"params": params, "duration_s": self.duration_s,
                 "plant": self.plant,
                 "profile": None if self.profile is None else self.profile.to_dict(),
                 "events": [e.to_dict() for e in self.events]}
