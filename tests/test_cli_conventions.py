@@ -127,8 +127,9 @@ def test_run_plot_bad_path_exits_2_before_the_run(tmp_path, path, capsys):
     assert len(err.splitlines()) == 1 and "--plot" in err
 
 
-def test_validate_bad_cases_exit_2(capsys):
-    assert main(["validate", "--cases", "a,z"]) == 2
+@pytest.mark.parametrize("cases", ["a,z", "", " ", "a,,b"])
+def test_validate_bad_cases_exit_2(capsys, cases):
+    assert main(["validate", "--cases", cases]) == 2      # "" is no list, not "all cases"
     assert "--cases" in capsys.readouterr().err
 
 

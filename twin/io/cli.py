@@ -447,7 +447,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from twin.studies.validate import CASES, run_validation
 
     letters = None
-    if args.cases:
+    if args.cases is not None:
         letters = tuple(s.strip() for s in args.cases.split(","))
         bad = [c for c in letters if c not in CASES]
         if bad or not letters:
