@@ -136,3 +136,10 @@ def test_validate_bad_cases_exit_2(capsys, cases):
 def test_plot_docstring_example_runs():
     result = doctest.testmod(plot)
     assert result.attempted > 0 and result.failed == 0
+
+
+@pytest.mark.parametrize("duration", ["0", "-1", "nan", "inf", "1e12", "1e-5"])
+def test_bench_bad_duration_exits_2_before_any_run(capsys, duration):
+    assert main(["bench", "-q", "--duration", duration]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("hoist-twin bench: --duration:")

@@ -680,8 +680,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from twin.studies.bench import CONTROLLERS, run_benchmarks
 
-    if not args.duration > 0:
-        raise BadInput("--duration", f"must be positive (got {args.duration})")
+    # the gate of every run, before the first one (a huge or infinite --duration included)
+    check_run(PRESETS["lab"], None, [], args.duration, 0, "mujoco",
+              fields=RunFields(duration="--duration"))
     with _bar(args, total=len(CONTROLLERS), desc="bench", unit="loop") as bar:
         res = run_benchmarks(print_fn=_human(args), duration_s=args.duration,
                              progress=lambda: bar.update(1))
