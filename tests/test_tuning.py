@@ -153,6 +153,17 @@ def test_robust_tuning_cli_refusals(tmp_path, capsys):
     assert "bad.toml: faults[0].stop" in err and len(err.splitlines()) == 1
 
 
+@pytest.mark.parametrize("flags, field", [
+    (["--workers", "-3"], "--workers"), (["--workers", "0"], "--workers"),
+    (["--workers", "100000"], "--workers"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),       # lab tuning has no cluster
+])
+def test_tune_executor_flags_are_checked_on_the_lab_too(capsys, flags, field):
+    assert main(["tune", "--controller", "pid", "--budget", "1", "--dry-run", *flags]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"hoist-twin tune: {field}:")
+
+
 def test_indicator_only_calibration_cli_refusals(capsys):
     assert main(["tune", "--indicator-only", "--dry-run"]) == 2          # lab: with its gains
     assert "--indicator-only" in capsys.readouterr().err

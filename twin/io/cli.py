@@ -51,7 +51,7 @@ from twin.studies.campaign import (
     summary_text,
     to_json,
 )
-from twin.studies.executors import make_executor
+from twin.studies.executors import MAX_WORKERS, make_executor
 
 
 class _Parser(argparse.ArgumentParser):
@@ -600,6 +600,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if not 1 <= budget <= MAX_TUNING_BUDGET:
         raise BadInput("--budget", f"must be in [1, {MAX_TUNING_BUDGET}] rollouts (got "
                                    f"{budget})")
+    if isinstance(args.workers, bool) or not 1 <= args.workers <= MAX_WORKERS:
+        raise BadInput("--workers", f"must be an integer in [1, {MAX_WORKERS}] (got "
+                                    f"{args.workers!r})")
+    if args.scheduler is not None and args.preset == "lab":
+        raise BadInput("--scheduler", "needs --preset other than lab (lab tuning runs in "
+                                      "this process)")
     human, note = _human(args), _stderr(args)
     if args.scale_only and args.preset == "lab":
         raise BadInput("--scale-only", "needs --preset other than lab")
