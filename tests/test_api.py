@@ -109,6 +109,12 @@ def test_a_diverging_step_raises_with_the_record(lab, monkeypatch):
     assert 0 < e.value.rollout.samples_done < 5000
 
 
+def _stepped(p, currents):
+    sim = twin.Simulation(p, duration_s=0.01)
+    sim.reset()
+    return sim.step(currents)
+
+
 @pytest.mark.parametrize("call, field", [
     (lambda p: Fault("right", "stuk", 0.0, 1.0, 2.0), "fault.kind"),
     (lambda p: Fault("middle", "stuck", 0.0, 1.0, 2.0), "fault.actuator"),
@@ -128,6 +134,10 @@ def test_a_diverging_step_raises_with_the_record(lab, monkeypatch):
     (lambda p: twin.make_controller("pid", p, gains={"kp": 1.0}), "gains"),
     (lambda p: twin.make_controller("none", p, gains={"kp": 1.0}), "gains"),
     (lambda p: twin.Simulation(p, "pid").step(), None),
+    (lambda p: _stepped(p, "ab"), "currents"),
+    (lambda p: _stepped(p, {"left": 1.0}), "currents"),
+    (lambda p: _stepped(p, [1.0, [2.0]]), "currents"),
+    (lambda p: _stepped(p, [1.0, "x"]), "currents"),
 ])
 def test_the_api_refuses_what_the_cli_refuses(lab, call, field):
     if field is None:

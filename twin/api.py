@@ -156,7 +156,10 @@ class Simulation:
                 raise BadInput("currents", "are required: this Simulation has no controller")
             loop.currents = None
         else:
-            u = np.asarray(currents, dtype=float)
+            try:
+                u = np.asarray(currents, dtype=float)
+            except (TypeError, ValueError):       # strings, dicts, ragged lists
+                u = np.full(0, np.nan)
             if u.shape != (2,) or not np.all(np.isfinite(u)):
                 raise BadInput("currents", f"must be two finite numbers, A (got {currents!r})")
             loop.currents = u
