@@ -286,6 +286,16 @@ BAD_OPS = [
      "events[0].ramp"),
     ('[[events]]\nkind = "quake"\n', "events[0].kind"),
     ('[[events]]\nkind = "estop"\ntime = 99.0\ndecel_m_s2 = 2.0\n', "events[0].time"),
+    # beyond the ranges of the hoist_* parameters: no nonsense trip runs silently
+    ('[profile]\nspeed_m_s = 1e6\naccel_m_s2 = 1.0\n', "profile.speed_m_s"),
+    ('[profile]\naccel_m_s2 = 1e6\n', "profile.accel_m_s2"),
+    ('[profile]\nkind = "s-curve"\njerk_m_s3 = 1e-300\n', "profile.jerk_m_s3"),  # ValueError
+    ('[profile]\ndistance_m = -1e9\n', "profile.distance_m"),
+    ('[profile]\ndistance_m = [-3000.0, -3000.0]\n', "profile.distance_m"),       # 6 km deep
+    ('[profile]\nkind = "table"\ntime_s = [0.0, 0.01]\nposition_m = [0.0, -1000.0]\n',
+     "profile.position_m[1]"),                                                  # 100 km/s
+    ('[[events]]\nkind = "load"\nstart = 0.0\nstop = 1.0\nmass_kg = 1e300\n',
+     "events[0].mass_kg"),                                                      # diverged
 ]
 
 
@@ -314,6 +324,18 @@ def test_scenario_operations_round_trip_and_run(tmp_path):
     assert r.payload_kg[-1] == pytest.approx(0.3)
     # the profile's travel reached the skip: a stop at 0.9 s leaves it short of 0.05 m
     assert 0.02 < r.skip_position_m[-1] < 0.05
+
+
+@pytest.mark.parametrize("kw, field", [
+    ({"time_s": 5, "position_m": 5}, "profile.time_s"),              # TypeError: no len()
+    ({"time_s": None, "position_m": None}, "profile.time_s"),
+    ({"time_s": (0.0, 1.0), "position_m": 0.5}, "profile.position_m"),
+    ({"time_s": (0.0, 1.0), "position_m": (0.0, 0.1), "csv": 5}, "profile.csv"),
+])
+def test_a_table_profile_of_the_wrong_types_is_bad_input(kw, field):
+    with pytest.raises(BadInput) as e:
+        Profile("table", **kw)
+    assert e.value.field == field
 
 
 def test_simulation_stepwise_carries_profile_and_events(lab):

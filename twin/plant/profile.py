@@ -53,11 +53,20 @@ import scipy.optimize
 
 from twin.errors import BadInput
 from twin.plant import rope
-from twin.plant.params import PlantParams
+from twin.plant.params import FIELDS, PlantParams
 
 NOISE_COMPONENTS = 48
 PROFILE_KINDS = ("trapezoid", "s-curve", "table")
 EVENT_KINDS = ("estop", "load")
+# the plausible ranges of the parameter set's trapezoid (hoist_*), for every profile: no winder
+# is faster than ~20 m/s nor a shaft deeper than ~4 km (twin.plant.params)
+SPEED_RANGE_M_S = (FIELDS["hoist_speed_m_s"].metadata["low"],
+                   FIELDS["hoist_speed_m_s"].metadata["high"])
+ACCEL_RANGE_M_S2 = (FIELDS["hoist_accel_m_s2"].metadata["low"],
+                    FIELDS["hoist_accel_m_s2"].metadata["high"])
+MAX_TRIP_M = FIELDS["hoist_distance_m"].metadata["high"]
+MAX_ROPE_M = FIELDS["vertical_rope_length_m"].metadata["high"]
+MIN_JERK_M_S3 = 1e-4       # an acceleration ramp of at most 10^5 s (default: accel / 2 s)
 
 
 # ------------------------------------------------------------------------------ one trip
@@ -239,20 +248,31 @@ class Profile:
         if self.kind not in PROFILE_KINDS:
             raise BadInput(f"{key}.kind", f"must be one of {', '.join(PROFILE_KINDS)} "
                                           f"(got {self.kind!r})")
-        for name in ("speed_m_s", "accel_m_s2"):
-            if not _number(getattr(self, name), f"{key}.{name}") > 0:
-                raise BadInput(f"{key}.{name}", f"must be > 0 (got {getattr(self, name)!r})")
-        if self.kind == "s-curve" and not _number(self.jerk_m_s3, f"{key}.jerk_m_s3") > 0:
-            raise BadInput(f"{key}.jerk_m_s3", f"must be > 0 (got {self.jerk_m_s3!r})")
+        for name, (low, high) in (("speed_m_s", SPEED_RANGE_M_S),
+                                  ("accel_m_s2", ACCEL_RANGE_M_S2)):
+            if not low <= _number(getattr(self, name), f"{key}.{name}") <= high:
+                raise BadInput(f"{key}.{name}", f"must be in [{low:g}, {high:g}] (got "
+                                                f"{getattr(self, name)!r})")
+        if self.kind == "s-curve" and \
+                not _number(self.jerk_m_s3, f"{key}.jerk_m_s3") >= MIN_JERK_M_S3:
+            raise BadInput(f"{key}.jerk_m_s3", f"must be >= {MIN_JERK_M_S3:g} (got "
+                                               f"{self.jerk_m_s3!r})")
         for name in ("start_s", "dwell_s"):
             if not _number(getattr(self, name), f"{key}.{name}") >= 0:
                 raise BadInput(f"{key}.{name}", f"must be >= 0 (got {getattr(self, name)!r})")
         if not self.distance_m:
             raise BadInput(f"{key}.distance_m", "needs at least one trip")
         for i, d in enumerate(self.distance_m):
-            _number(d, f"{key}.distance_m" + (f"[{i}]" if len(self.distance_m) > 1 else ""))
+            where = f"{key}.distance_m" + (f"[{i}]" if len(self.distance_m) > 1 else "")
+            if not abs(_number(d, where)) <= MAX_TRIP_M:
+                raise BadInput(where, f"a trip must be within +/-{MAX_TRIP_M:g} m (got {d!r})")
+        if self.csv is not None and not isinstance(self.csv, str):
+            raise BadInput(f"{key}.csv", f"must be a file name (got {self.csv!r})")
         if self.kind == "table":
             t, s = self.time_s, self.position_m
+            for name, v in (("time_s", t), ("position_m", s)):
+                if not isinstance(v, tuple | list | np.ndarray):
+                    raise BadInput(f"{key}.{name}", f"must be an array of numbers (got {v!r})")
             if len(t) < 2 or len(t) != len(s):
                 raise BadInput(f"{key}.time_s", f"time_s and position_m need the same length, "
                                                 f">= 2 (got {len(t)} and {len(s)})")
@@ -264,6 +284,15 @@ class Profile:
             bad = [i for i in range(1, len(t)) if not t[i] > t[i - 1]]
             if bad:
                 raise BadInput(f"{key}.time_s[{bad[0]}]", "times must increase strictly")
+            speed = np.abs(np.diff(np.asarray(s, dtype=float)) /
+                           np.diff(np.asarray(t, dtype=float)))
+            fast = np.flatnonzero(speed > SPEED_RANGE_M_S[1])
+            if fast.size:
+                i = int(fast[0]) + 1
+                raise BadInput(f"{key}.position_m[{i}]", f"the drum would move at "
+                                                         f"{speed[i - 1]:.4g} m/s from the "
+                                                         f"point before (at most "
+                                                         f"{SPEED_RANGE_M_S[1]:g} m/s)")
 
     @property
     def jerk(self) -> float:
@@ -426,14 +455,28 @@ def check_operations(p: PlantParams, profile: Profile | None, events: tuple[Even
             key = f"{prefix}hoist_distance_m"
         raise BadInput(key, f"the trip winds {high:g} m: the skip would pass the sheave "
                             f"(vertical rope {p.vertical_rope_length_m:g} m)")
+    longest = p.vertical_rope_length_m - low      # the range of vertical_rope_length_m
+    if longest > MAX_ROPE_M:
+        key = "profile.distance_m" if profile.kind != "table" else "profile.position_m"
+        if own:
+            key = f"{prefix}hoist_distance_m"
+        raise BadInput(key, f"the trip pays out {-low:g} m: the skip would hang on "
+                            f"{longest:.4g} m of rope (at most {MAX_ROPE_M:g} m)")
     loads = sorted((e for e in events if isinstance(e, LoadChange)), key=lambda e: e.stop)
     total = 0.0
+    heaviest = FIELDS["skip_mass_kg"].metadata["high"]
     for e in loads:
         total += e.mass_kg
         if p.skip_mass_kg + total <= 0:
             i = events.index(e)
             raise BadInput(f"events[{i}].mass_kg", f"removes more than the conveyance's "
                                                    f"{p.skip_mass_kg:g} kg")
+        if p.skip_mass_kg + total > heaviest:
+            i = events.index(e)
+            raise BadInput(f"events[{i}].mass_kg", f"loads the conveyance to "
+                                                   f"{p.skip_mass_kg + total:.4g} kg (at most "
+                                                   f"{heaviest:g} kg, the range of "
+                                                   "skip_mass_kg)")
 
 
 def apply_estop(s: np.ndarray, v: np.ndarray, a: np.ndarray, t: np.ndarray,
