@@ -138,6 +138,15 @@ def _stepped(p, currents):
     (lambda p: _stepped(p, {"left": 1.0}), "currents"),
     (lambda p: _stepped(p, [1.0, [2.0]]), "currents"),
     (lambda p: _stepped(p, [1.0, "x"]), "currents"),
+    # a Scenario made directly, not parsed: its tables are checked as a file's are
+    (lambda p: twin.Scenario(plant_overrides=[1]).validate(), "plant_overrides"),
+    (lambda p: twin.Scenario(profile="fast").validate(), "profile"),
+    (lambda p: twin.Scenario(profile={"bogus": 1.0}).validate(), "profile.bogus"),
+    (lambda p: twin.Scenario(faults=5).validate(), "faults"),
+    (lambda p: twin.Scenario(plant_overrides=[1]).simulate(), "plant_overrides"),
+    (lambda p: twin.Scenario(duration=-1.0).simulate(), "duration"),
+    (lambda p: twin.Scenario.from_toml(b"duration = 1.0"), "scenario"),
+    (lambda p: twin.Scenario.load(5), "--scenario"),
 ])
 def test_the_api_refuses_what_the_cli_refuses(lab, call, field):
     if field is None:

@@ -4,6 +4,7 @@ validation. Bad input raises ``BadInput`` naming the key; the CLI turns it into 
 
 from __future__ import annotations
 
+import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -68,6 +69,9 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, text: str) -> Scenario:
+        if not isinstance(text, str):
+            raise BadInput("scenario", f"must be the text of a TOML file (got "
+                                       f"{type(text).__name__})")
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
@@ -158,6 +162,15 @@ class Scenario:
                                          "package.module:ClassName)")
         if self.condition is not None:
             condition_faults(self.condition)
+        # a Scenario made directly (not parsed from a file) has had no type checks yet
+        if not isinstance(self.plant_overrides, dict):
+            raise BadInput("plant_overrides", f"must be a table of parameter values (got "
+                                              f"{type(self.plant_overrides).__name__})")
+        if not isinstance(self.faults, tuple | list):
+            raise BadInput("faults", f"must be a list of twin.Fault (got "
+                                     f"{type(self.faults).__name__})")
+        if self.profile is not None:
+            _parse_profile(self.profile, None)
         p = self.params()
         check_run(p, None, self.fault_list(), self.duration, self.seed, self.plant,
                   self.profile_obj(p), self.events,
@@ -166,6 +179,7 @@ class Scenario:
 
     def simulate(self, gains: Any = None):
         """Run the scenario (``twin.simulate``) and return the Rollout."""
+        self.validate()
         meta = {"condition": self.condition}
         p = self.params()
         return simulate(p, self.controller, faults=self.fault_list(),
@@ -389,6 +403,9 @@ def load(path: str | Path | None) -> Scenario:
     CLI flags are merged)."""
     if path is None:
         return Scenario()
+    if not isinstance(path, str | os.PathLike):
+        raise BadInput("--scenario", f"must be a file name or a built-in scenario's name (got "
+                                     f"{type(path).__name__})")
     path = resolve_path(path)
     try:
         text = path.read_text(encoding="utf-8")
