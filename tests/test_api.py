@@ -147,6 +147,12 @@ def _stepped(p, currents):
     (lambda p: twin.Scenario(duration=-1.0).simulate(), "duration"),
     (lambda p: twin.Scenario.from_toml(b"duration = 1.0"), "scenario"),
     (lambda p: twin.Scenario.load(5), "--scenario"),
+    (lambda p: twin.simulate(p, "pid", duration_s=0.01, meta=5), "meta"),
+    (lambda p: twin.Simulation(p, "pid", duration_s=0.01, meta=[1]), "meta"),
+    (lambda p: twin.design_model(None), "params"),
+    (lambda p: twin.condition_faults(4, "x"), "duration"),
+    (lambda p: twin.condition_faults(4, -1.0), "duration"),
+    (lambda p: twin.record(5, "run.rrd"), "rollout"),
 ])
 def test_the_api_refuses_what_the_cli_refuses(lab, call, field):
     if field is None:

@@ -22,7 +22,7 @@ from twin.plant.params import PlantParams
 from twin.plant.profile import Estop, Event, LoadChange, Profile
 from twin.sim.loop import ChunkHook, SampledLoop
 from twin.sim.rollout import Rollout
-from twin.sim.runner import check_run, make_plant, run
+from twin.sim.runner import check_meta, check_run, make_plant, run
 
 
 def _controller(controller: Controller | str | None, params: PlantParams, gains: Any,
@@ -106,6 +106,7 @@ class Simulation:
         self.events = tuple([events] if isinstance(events, Estop | LoadChange) else events)
         self.faults = check_run(params, self.controller, faults, duration_s, seed, plant,
                                 profile, self.events)
+        check_meta(meta)
         self.profile = profile
         self.params, self.duration_s, self.seed, self.plant = params, duration_s, int(seed), plant
         self.meta = meta

@@ -469,6 +469,8 @@ def record(rollout: Rollout, path: str | os.PathLike, *, error: str | None = Non
     >>> twin.record(r, path); os.path.getsize(path) > 0
     True
     """
+    if not isinstance(rollout, Rollout):
+        raise BadInput("rollout", f"must be a twin.Rollout (got {type(rollout).__name__})")
     if rollout.params is None:
         raise BadInput("rollout", "has no parameter set (made outside twin.simulate?); use "
                                   "write_recording(rollout, path, params)")

@@ -112,6 +112,10 @@ def condition_faults(condition: int, duration: float | None = None,
     """
     if isinstance(condition, bool) or condition not in CONDITIONS:
         raise BadInput(field, f"must be 1, 2, 3 or 4 (got {condition!r})")
+    if duration is not None and (isinstance(duration, bool | np.bool_) or
+                                 not isinstance(duration, numbers.Real) or
+                                 not duration > 0 or not math.isfinite(duration)):
+        raise BadInput("duration", f"must be a positive number of seconds (got {duration!r})")
     spec = CONDITIONS[condition]
     if spec is None:
         return []

@@ -320,6 +320,7 @@ def design_model(p: PlantParams) -> DesignModel:
     >>> design_model(preset("lab")).torque_constant_n_m_a
     1.92
     """
+    require_params(p)
     return DesignModel(
         torque_constant_n_m_a=p.torque_constant_n_m_a,
         motor_inertia_kg_m2=p.motor_inertia_kg_m2,

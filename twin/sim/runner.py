@@ -234,6 +234,13 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
     return out
 
 
+def check_meta(meta: Any) -> None:
+    """``meta`` (extra entries for the record's ``meta``) is None or a dict with string keys."""
+    if meta is not None and (not isinstance(meta, dict) or
+                             not all(isinstance(k, str) for k in meta)):
+        raise BadInput("meta", f"must be a dict with string keys, or None (got {meta!r:.60})")
+
+
 def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
         duration_s: float = 12.0, seed: int = 0, plant: str = "mujoco",
         meta: dict[str, Any] | None = None, telemetry_keys: dict[str, int] | None = None,
@@ -247,6 +254,7 @@ def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
     (:func:`~twin.sim.loop.run_loop`; live streams and progress bars)."""
     events = tuple([events] if isinstance(events, Estop | LoadChange) else events)
     faults = check_run(p, controller, faults, duration_s, seed, plant, profile, events)
+    check_meta(meta)
     chunk = 1
     if on_chunk is not None:
         if not callable(on_chunk):
