@@ -204,7 +204,7 @@ def import_class(path: str) -> type:
         raise ControllerError(f"{path!r} is not package.module:ClassName")
     try:
         module = importlib.import_module(module_name)
-    except Exception as e:    # an import path runs user code: any failure is the user's input
+    except (Exception, SystemExit) as e:  # an import path runs user code: the user's input
         raise ControllerError(f"cannot import {module_name!r}: {type(e).__name__}: {e}") \
             from None
     obj: Any = module
@@ -223,7 +223,7 @@ def build(name_or_path: str, model: DesignModel, gains: Any = None) -> Any:
         cls = import_class(name_or_path)
         try:
             obj = cls(model) if gains is None else cls(model, gains)
-        except Exception as e:    # user code: report, do not crash the caller
+        except (Exception, SystemExit) as e:    # user code: report, do not exit the caller
             raise ControllerError(f"{name_or_path} could not be constructed with the design "
                                   f"model: {type(e).__name__}: {e}") from None
     else:

@@ -293,6 +293,50 @@ def test_a_failing_controller_ends_the_run_with_its_record(plant):
         assert e.value.rollout.samples_done == 50
 
 
+EXITING_MODULE = """
+import sys
+
+class ExitInit:
+    def __init__(self, model):
+        sys.exit(4)
+
+class ExitStep:
+    def __init__(self, model):
+        pass
+    def reset(self):
+        pass
+    def step(self, t, y):
+        sys.exit(5)
+
+class RaiseReset:
+    def __init__(self, model):
+        pass
+    def reset(self):
+        raise RuntimeError("no reset")
+    def step(self, t, y):
+        return [0.0, 0.0]
+"""
+
+
+def test_a_user_controller_that_exits_or_fails_in_reset_is_no_exit_code_of_its_own(
+        tmp_path, monkeypatch, capsys):
+    """sys.exit() in user code is the user's failure (exit 2 before the run, exit 1 in it),
+    not the process's exit code; a reset() that raises fails the run like step()."""
+    (tmp_path / "exiting_ctrl.py").write_text(EXITING_MODULE)
+    (tmp_path / "exiting_import.py").write_text("import sys\nsys.exit(3)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for name, code, words in [("exiting_import:X", 2, "--controller: cannot import"),
+                              ("exiting_ctrl:ExitInit", 2, "--controller: exiting_ctrl"),
+                              ("exiting_ctrl:ExitStep", 1, "step() raised SystemExit: 5"),
+                              ("exiting_ctrl:RaiseReset", 1,
+                               "reset() raised RuntimeError: no reset")]:
+        assert main(["run", "-q", "--controller", name, "--duration", "0.01"]) == code, name
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err, err
+    with pytest.raises(twin.ControllerFailed, match="reset"):
+        twin.simulate(LAB, "exiting_ctrl:RaiseReset", duration_s=0.01)
+
+
 @pytest.mark.parametrize("plant", ["mujoco", "ode"])
 def test_a_huge_command_is_clipped_by_the_drive_and_never_reaches_mujoco(plant, capfd):
     lim = LAB.current_limit_a

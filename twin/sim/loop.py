@@ -87,7 +87,12 @@ class SampledLoop:
         eq = plant.solve_equilibrium()
         plant.reset(eq, hold_current=not self.brakes)
         if controller is not None:
-            controller.reset()
+            try:
+                controller.reset()
+            except SimulationFailed:
+                raise
+            except (Exception, SystemExit) as e:     # the user's code, as in step()
+                raise ControllerFailed(0.0, f"reset() raised {type(e).__name__}: {e}") from e
         if telemetry_keys is None:
             telemetry_keys = dict(getattr(controller, "telemetry_keys", {}) or {})
         self.rec = rec = Rollout.empty(n, plant.ncoord, eq.tension_n, telemetry_keys,
@@ -159,7 +164,7 @@ class SampledLoop:
                 u = controller.step(k * self.period, y)
             except SimulationFailed:         # the controller reports a failure itself
                 raise
-            except Exception as e:           # the user's code: a failure of the run, at t_k
+            except (Exception, SystemExit) as e:   # the user's code: a failure of the run
                 raise ControllerFailed(k * self.period, f"step() raised "
                                                         f"{type(e).__name__}: {e}") from e
         # The drive takes two finite currents and clips them to +/- i_max. Checked here, so
