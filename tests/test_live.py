@@ -298,6 +298,10 @@ def test_spawn_that_cannot_start_is_one_line_exit_1(capsys, monkeypatch):
 @pytest.mark.parametrize("argv, flag", [
     (["--connect", "http://127.0.0.1:9876"], "--connect"),
     (["--connect", "99999"], "--connect"),
+    (["--connect", "rerun+http://127.0.0.1:99999/proxy"], "--connect"),   # ValueError
+    (["--connect", "rerun+http://127.0.0.1:port/proxy"], "--connect"),
+    (["--connect", "rerun+http://[::1/proxy"], "--connect"),
+    (["--connect", "rerun+http://127.0.0.1:0/proxy"], "--connect"),
     (["--serve-web", "--port", "0"], "--port"),
     (["--serve-web", "--bind", "localhost-ish"], "--bind"),
     (["--serve-web", "--port", "9000", "--web-port", "9000"], "--web-port"),

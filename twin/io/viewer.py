@@ -141,9 +141,13 @@ def connect_url(text: str) -> str:
         if not 1 <= port <= 65535:
             raise BadInput("--connect", f"port must be 1-65535 (got {port})")
         return f"rerun+http://127.0.0.1:{port}/proxy"
-    parts = urlsplit(text)
+    try:
+        parts = urlsplit(text)
+        port = parts.port                    # a port out of range or not a number raises
+    except ValueError as e:                  # ... as does a malformed [IPv6] host
+        raise BadInput("--connect", f"{e} in {text!r}") from None
     if parts.scheme not in ("rerun", "rerun+http", "rerun+https") or not parts.hostname or \
-            parts.path != "/proxy":
+            parts.path != "/proxy" or port == 0:
         raise BadInput("--connect", f"expected rerun+http://HOST:PORT/proxy or a port number "
                                     f"(got {text!r})")
     return text
