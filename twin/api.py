@@ -19,10 +19,10 @@ from twin.errors import BadInput, SimulationFailed
 from twin.gains.factory import make_controller
 from twin.plant.faults import Fault
 from twin.plant.params import PlantParams
-from twin.plant.profile import Estop, Event, LoadChange, Profile
+from twin.plant.profile import Event, Profile
 from twin.sim.loop import ChunkHook, SampledLoop
 from twin.sim.rollout import Rollout
-from twin.sim.runner import check_meta, check_run, make_plant, run
+from twin.sim.runner import check_meta, check_run, event_tuple, make_plant, run
 
 
 def _controller(controller: Controller | str | None, params: PlantParams, gains: Any,
@@ -103,7 +103,7 @@ class Simulation:
                  meta: dict[str, Any] | None = None, profile: Profile | None = None,
                  events: Iterable[Event] = ()):
         self.controller = _controller(controller, params, gains, optional=True)
-        self.events = tuple([events] if isinstance(events, Estop | LoadChange) else events)
+        self.events = event_tuple(events)
         self.faults = check_run(params, self.controller, faults, duration_s, seed, plant,
                                 profile, self.events)
         check_meta(meta)

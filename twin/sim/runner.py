@@ -234,6 +234,16 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
     return out
 
 
+def event_tuple(events: Any) -> Any:
+    """``events`` (one event or an iterable of them) as a tuple; anything else unchanged, for
+    :func:`check_run` to refuse naming ``events``."""
+    if isinstance(events, Estop | LoadChange):
+        return (events,)
+    if isinstance(events, Iterable) and not isinstance(events, str | bytes):
+        return tuple(events)
+    return events
+
+
 def check_meta(meta: Any) -> None:
     """``meta`` (extra entries for the record's ``meta``) is None or a dict with string keys."""
     if meta is not None and (not isinstance(meta, dict) or
@@ -252,7 +262,7 @@ def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
     as ``twin.plant.profile``. The same inputs and seed give identical results, in any
     thread. ``on_chunk(record, k0, k1)`` is called every ``chunk_s`` simulated seconds
     (:func:`~twin.sim.loop.run_loop`; live streams and progress bars)."""
-    events = tuple([events] if isinstance(events, Estop | LoadChange) else events)
+    events = event_tuple(events)
     faults = check_run(p, controller, faults, duration_s, seed, plant, profile, events)
     check_meta(meta)
     chunk = 1
