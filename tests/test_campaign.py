@@ -244,6 +244,19 @@ def test_bad_flags_exit_2_with_one_line(flags, flag, tmp_path, capsys):
     assert not (tmp_path / "c.csv").exists()
 
 
+def test_a_csv_that_is_no_campaign_table_is_refused_before_the_pool(tmp_path, monkeypatch,
+                                                                      capsys):
+    other = tmp_path / "other.csv"
+    other.write_text("a,b\n1,2\n")
+    def no_pool(scheduler, workers):
+        raise AssertionError("the executor was made before the CSV was checked")
+    monkeypatch.setattr(cli, "make_executor", no_pool)
+    assert main(["campaign", "-q", "--csv", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--csv" in err and "not a campaign table" in err
+    assert other.read_text() == "a,b\n1,2\n"
+
+
 def test_missing_dask_is_one_line_naming_the_flag(monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)
     with pytest.raises(BadInput) as e:

@@ -45,6 +45,7 @@ from twin.studies.campaign import (
     CampaignSpec,
     Operation,
     figures,
+    read_table,
     resolve_gains,
     run_campaign,
     summarize,
@@ -899,6 +900,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     n = len(spec.cases())
     t0 = time.perf_counter()
     gains = resolve_gains(spec, args.gains)
+    if args.resume and Path(args.csv).exists():
+        read_table(args.csv)         # a file that is no campaign table: refused before the pool
     ex = make_executor(args.scheduler, args.workers)
     if args.scheduler is not None:
         # distributed logs a lost scheduler or worker as tracebacks on stderr; the campaign
