@@ -153,6 +153,21 @@ def test_robust_tuning_cli_refusals(tmp_path, capsys):
     assert "bad.toml: faults[0].stop" in err and len(err.splitlines()) == 1
 
 
+@pytest.mark.parametrize("text, key", [
+    ('duration = 1e7\n', "duration"),                              # memory
+    ('duration = 1.0\n[plant_overrides]\nrope_segments = 16\n',     # 3258 steps per sample
+     "plant_overrides.rope_segments"),
+])
+def test_tune_scenarios_that_could_not_run_are_refused_before_tuning(tmp_path, capsys, text,
+                                                                      key):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    assert main(["tune", "--controller", "pid", "--budget", "1", "--dry-run", "--scenarios",
+                 str(bad)]) == 2                  # was: every run scored inf, exit 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"bad.toml: {key}:" in err
+
+
 @pytest.mark.parametrize("flags, field", [
     (["--workers", "-3"], "--workers"), (["--workers", "0"], "--workers"),
     (["--workers", "100000"], "--workers"),

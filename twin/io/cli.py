@@ -538,7 +538,9 @@ def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenari
     for path in paths:
         try:
             sc = load_scenario(path)
-            sc.validate()
+            # with what its runs would cost: the tuner's runs would fail one by one (each
+            # a BadInput, scored as a diverged run) instead
+            sc.validate(resources=True)
         except BadInput as e:                  # name the flag and file as well as the key
             field = "--scenarios" if e.field == "--scenario" else f"{path}: {e.field}"
             raise BadInput(field, str(e).split(": ", 1)[1]) from None
