@@ -154,6 +154,8 @@ def _stepped(p, currents):
     (lambda p: twin.condition_faults(4, -1.0), "duration"),
     (lambda p: twin.record(5, "run.rrd"), "rollout"),
     (lambda p: twin.simulate(p, "pid", duration_s=0.01, events=5), "events"),   # TypeError
+    (lambda p: twin.simulate(p, "pid", faults=[Fault("right", "stuck", 0.0, 0.0105, 0.0106)],
+                             duration_s=0.02), "faults[0].stop"),      # acts on no sample
     (lambda p: twin.Simulation(p, "pid", duration_s=0.01, events=None), "events"),
 ])
 def test_the_api_refuses_what_the_cli_refuses(lab, call, field):

@@ -228,6 +228,7 @@ def test_the_runner_uses_the_case_seed(monkeypatch):
     (["--sides", "middle"], "--sides"),
     (["--loads", "0"], "--loads"),
     (["--window", "0"], "--window"),
+    (["--window", "0.0004", "--onsets", "0.0101", "--duration", "0.02"], "--window"),
     (["--seed", "-3"], "--seed"),
     (["--scheduler", "http://localhost:8786"], "--scheduler"),
     (["--preset", "moon"], "--preset"),

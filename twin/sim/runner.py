@@ -226,12 +226,27 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
         if not isinstance(f, Fault):
             raise BadInput(key, f"must be a twin.Fault (got {type(f).__name__})")
         f.validate(duration_s, key, p)
+        if not covers_a_sample(f, p.control_period_s, duration_s):
+            raise BadInput(f"{key}.stop", f"window [{f.start:g}, {f.stop:g}) s holds no control "
+                                          f"sample (one every {p.control_period_s:g} s): the "
+                                          "fault would never act")
     if resources:
         check_budget(p, float(duration_s), plant, fields, wound_m(profile))
     elif round(duration_s / p.control_period_s) < 1:
         raise BadInput(fields.duration, f"{duration_s!r} s is shorter than one control period "
                                         f"({p.control_period_s:g} s)")
     return out
+
+
+def covers_a_sample(f: Fault, period: float, duration_s: float) -> bool:
+    """Whether a sample time k period (k < the run's samples) lies in ``f``'s window
+    ``[start, stop)``, with the arithmetic of ``FaultSchedule.build``."""
+    k = max(0, math.ceil(f.start / period))
+    while k > 0 and (k - 1) * period >= f.start:
+        k -= 1
+    while k * period < f.start:
+        k += 1
+    return k < round(duration_s / period) and k * period < f.stop
 
 
 def event_tuple(events: Any) -> Any:

@@ -51,7 +51,7 @@ from twin.plant.faults import ACTUATORS, KINDS, Fault
 from twin.plant.params import PRESETS, PlantParams, design_model
 from twin.plant.profile import Event, Profile
 from twin.sim.metrics import REGULATION_LIMIT, json_value
-from twin.sim.runner import RunFields, check_run, run
+from twin.sim.runner import RunFields, check_run, covers_a_sample, run
 from twin.studies.executors import case_seed
 
 DEFAULT_CONTROLLERS = registry.tuned_names()
@@ -276,6 +276,12 @@ class CampaignSpec:
                     raise BadInput("--onsets", f"onset {t:g} s: the {self.window_s:g} s window "
                                                f"must lie inside the {duration:g} s "
                                                f"run{run_name}")
+                period = (PRESETS[self.preset] if op is None else op.params).control_period_s
+                if not covers_a_sample(Fault("left", "stuck", 0.0, t, t + self.window_s),
+                                       period, duration):
+                    raise BadInput("--window", f"the {self.window_s:g} s window at onset {t:g} s"
+                                               f"{run_name} holds no control sample (one "
+                                               f"every {period:g} s)")
         for k in self.kinds:
             mags = self.magnitudes.get(k, ())
             if not mags:
