@@ -337,6 +337,28 @@ def test_a_user_controller_that_exits_or_fails_in_reset_is_no_exit_code_of_its_o
         twin.simulate(LAB, "exiting_ctrl:RaiseReset", duration_s=0.01)
 
 
+ROUND_TRIP = """
+import pickle
+from twin.errors import BadInput, ControllerFailed, SimulationDiverged, SimulationFailed
+for e in (BadInput("faults[0].stop", "no sample"), SimulationDiverged(1.5, "x", 2.0),
+          ControllerFailed(0.25, "step() raised"), SimulationFailed(1.0, "stopped")):
+    back = pickle.loads(pickle.dumps(e))
+    assert type(back) is type(e) and str(back) == str(e) and back.__dict__ == e.__dict__, e
+print("ok")
+"""
+
+
+def test_the_errors_cross_process_boundaries_intact():
+    """The errors pickle on their own, so a BadInput raised in a campaign's worker process
+    reaches the caller as BadInput: it could not be unpickled, and the pool reported "a local
+    worker process died". In a fresh interpreter: distributed, once imported (as in this
+    test module), makes every exception picklable its own way (tblib)."""
+    out = subprocess.run([sys.executable, "-c", ROUND_TRIP], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(Path(twin.__file__).parents[1])},
+                         timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-500:]
+
+
 @pytest.mark.parametrize("plant", ["mujoco", "ode"])
 def test_a_huge_command_is_clipped_by_the_drive_and_never_reaches_mujoco(plant, capfd):
     lim = LAB.current_limit_a

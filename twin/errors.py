@@ -15,6 +15,10 @@ class BadInput(ValueError):
     def __init__(self, field: str, message: str):
         super().__init__(f"{field}: {message}")
         self.field = field
+        self._message = message
+
+    def __reduce__(self):        # picklable, so it crosses process and Dask boundaries intact
+        return type(self), (self.field, self._message), self.__dict__
 
 
 class SimulationFailed(RuntimeError):
@@ -25,6 +29,9 @@ class SimulationFailed(RuntimeError):
         super().__init__(message)
         self.time_s = time_s
         self.rollout = None
+
+    def __reduce__(self):        # picklable (the subclasses' own arguments in their __dict__)
+        return _rebuild, (type(self), self.args), self.__dict__
 
 
 class SimulationDiverged(SimulationFailed):
@@ -49,3 +56,11 @@ class ControllerFailed(SimulationFailed):
 class JobInterrupted(RuntimeError):
     """A long job (a campaign) stopped by its surroundings: its Dask scheduler was lost or a
     worker process died. The message says what was kept and how to resume; exit 1."""
+
+
+def _rebuild(cls: type, args: tuple) -> BaseException:
+    """An exception of ``cls`` with ``args`` without calling its ``__init__`` (unpickling);
+    its attributes come back from the pickled ``__dict__``."""
+    e = cls.__new__(cls)
+    e.args = args
+    return e
