@@ -46,3 +46,25 @@ def test_options_select_the_run_and_bad_options_are_refused():
     assert env.params.preset_name == "deep-shaft"
     with pytest.raises(twin.BadInput, match="options.speed"):
         env.reset(options={"speed": 3})
+
+
+@pytest.mark.parametrize("options, field", [
+    ({"overrides": [1]}, "options.overrides"),        # TypeError from **
+    ({"faults": 5}, "options.faults"),                 # TypeError from list()
+    ({"duration_s": "long"}, "duration_s"),            # ValueError from float()
+    ("preset=lab", "options"),
+])
+def test_options_of_the_wrong_types_are_bad_input(options, field):
+    env = twin.gym.TensionBalanceEnv(duration_s=0.01)
+    with pytest.raises(twin.BadInput) as e:
+        env.reset(options=options)
+    assert e.value.field == field
+
+
+@pytest.mark.parametrize("action", ["ab", {"left": 1.0}, [1.0, 2.0, 3.0], [1.0, [2.0]], None])
+def test_an_action_that_is_not_two_currents_is_bad_input(action):
+    env = twin.gym.TensionBalanceEnv(duration_s=0.01)
+    env.reset()
+    with pytest.raises(twin.BadInput) as e:
+        env.step(action)
+    assert e.value.field == "action"

@@ -24,6 +24,7 @@ winding disturbance and sensor noise.
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 import gymnasium
@@ -71,6 +72,8 @@ class TensionBalanceEnv(gymnasium.Env):
         self._last: np.ndarray | None = None
 
     def _configure(self, options: dict[str, Any]) -> None:
+        if not isinstance(options, dict):
+            raise BadInput("options", f"must be a dict (got {type(options).__name__})")
         unknown = sorted(set(options) - OPTION_KEYS)
         if unknown:
             raise BadInput(f"options.{unknown[0]}", f"unknown option (allowed: "
@@ -81,8 +84,21 @@ class TensionBalanceEnv(gymnasium.Env):
             sc = sc if isinstance(sc, Scenario) else Scenario.load(sc)
             self.params, faults, duration = sc.params(), sc.fault_list(), sc.duration
         else:
-            self.params = preset(o["preset"], **(o.get("overrides") or {}))
-            faults, duration = list(o.get("faults") or []), float(o["duration_s"])
+            overrides = o.get("overrides") or {}
+            if not isinstance(overrides, dict):
+                raise BadInput("options.overrides", f"must be a dict of parameter values (got "
+                                                    f"{type(overrides).__name__})")
+            self.params = preset(o["preset"], **overrides)
+            faults, duration = o.get("faults") or [], o["duration_s"]
+            if isinstance(faults, Fault):
+                faults = [faults]
+            if not isinstance(faults, list | tuple):
+                raise BadInput("options.faults", f"must be a list of twin.Fault (got "
+                                                 f"{type(faults).__name__})")
+            if isinstance(duration, bool) or not isinstance(duration, numbers.Real):
+                raise BadInput("duration_s", f"must be a positive number of seconds (got "
+                                             f"{duration!r})")
+            faults, duration = list(faults), float(duration)
             if o.get("condition") is not None:
                 faults += condition_faults(o["condition"], duration)
         self.faults, self.duration_s, self.plant = faults, duration, o["plant"]
@@ -101,8 +117,13 @@ class TensionBalanceEnv(gymnasium.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._sim is None:
             raise RuntimeError("call reset() before step()")
-        u = np.clip(np.asarray(action, dtype=float), self.action_space.low,
-                    self.action_space.high)
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):        # a string, a dict, a ragged list
+            a = None
+        if a is None or a.shape != (2,):
+            raise BadInput("action", f"must be two currents, A (got {action!r})")
+        u = np.clip(a, self.action_space.low, self.action_space.high)
         try:
             y, info = self._sim.step(u)
         except SimulationDiverged as e:
