@@ -400,7 +400,9 @@ def test_gains_of_the_wrong_types_are_refused(tmp_path):
     (["--trace", "{d}/missing/r.csv"], "--trace"), (["--record", "{d}"], "--record"),
     (["--json", "{d}/x", "--trace", "{d}/x"], "--trace"),
     (["--json", "{d}/x", "--record", "{d}/./x"], "--record"),
-    (["--json", "-", "--trace", "-"], "--trace"), (["--json", "/sys/r.json"], "--json")])
+    (["--json", "-", "--trace", "-"], "--trace"), (["--json", "/sys/r.json"], "--json"),
+    (["--json", "{d}/" + "n" * 300 + ".json"], "--json"),      # ENAMETOOLONG: an OSError
+    (["--record", "{d}/" + "n" * 300 + "/r.rrd"], "--record")])
 def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, flags, field):
     def no_run(*args, **kwargs):
         raise AssertionError("the run started")
@@ -432,6 +434,21 @@ def test_a_failed_run_writes_its_outputs_up_to_the_failure(tmp_path, capsys, mon
     assert doc["metrics"]["within_regulation"] is False
     assert len(list(csv.reader((out / "r.csv").open()))) == 51
     assert sorted(p.name for p in out.iterdir()) == ["r.csv", "r.json"]   # no temporary left
+
+
+def test_an_output_with_the_longest_valid_name_is_written(tmp_path, capsys):
+    """A 250-character file name is valid; its temporary (hidden, pid, tag) must fit in
+    NAME_MAX too, or the outputs fail after the run, lost."""
+    stem = str(tmp_path / ("n" * 245))
+    outs = {"--json": stem + ".json", "--trace": stem + ".csv", "--record": stem + ".rrd"}
+    assert main(["run", "-q", "--controller", "pid", "--duration", "0.01",
+                 *[x for kv in outs.items() for x in kv]]) == 0, capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(Path(p).name
+                                                                 for p in outs.values())
+    assert json.loads(Path(outs["--json"]).read_text())["samples"] == 10
+    with pytest.raises(twin.BadInput, match="NUL") as e:
+        files.check_output_file("r\x00.json", "path")
+    assert e.value.field == "path"
 
 
 def test_an_output_is_replaced_whole_or_not_at_all(tmp_path):

@@ -44,7 +44,25 @@ def check_output_file(path: str | os.PathLike, flag: str) -> None:
         return
     if str(path) == "":
         raise BadInput(flag, "needs a file name")
-    target = Path(path)
+    with _path_errors(path, flag):
+        _check_output_file(Path(path), path, flag)
+
+
+@contextlib.contextmanager
+def _path_errors(path: str | os.PathLike, flag: str) -> Iterator[None]:
+    """A path the system refuses to look at (a name too long, a NUL byte): BadInput naming
+    ``flag``, not an OSError or ValueError."""
+    if "\x00" in str(path):
+        raise BadInput(flag, f"{str(path)!r} contains a NUL byte")
+    try:
+        yield
+    except OSError as e:
+        raise BadInput(flag, f"cannot write {str(path)!r}: {e.strerror or e}") from None
+    except ValueError as e:                # embedded null byte
+        raise BadInput(flag, f"cannot write {str(path)!r}: {e}") from None
+
+
+def _check_output_file(target: Path, path: str | os.PathLike, flag: str) -> None:
     if target.is_dir():
         raise BadInput(flag, f"{str(path)!r} is a directory, not a file")
     parent = target.parent
@@ -61,7 +79,11 @@ def check_output_file(path: str | os.PathLike, flag: str) -> None:
 def check_output_dir(path: str | os.PathLike, flag: str) -> None:
     """Refuse, naming ``flag``, an output directory that is a file or cannot be created or
     written (a missing directory is created, with its parents, when written)."""
-    target = Path(path)
+    with _path_errors(path, flag):
+        _check_output_dir(Path(path), path, flag)
+
+
+def _check_output_dir(target: Path, path: str | os.PathLike, flag: str) -> None:
     if target.exists() and not target.is_dir():
         raise BadInput(flag, f"{str(path)!r} is a file, not a directory")
     existing = target
@@ -99,6 +121,22 @@ def _special(path: Path) -> bool:
     return not stat.S_ISREG(mode) and not stat.S_ISDIR(mode)
 
 
+NAME_MAX = 255          # bytes in one path component (Linux, macOS, Windows)
+
+
+def temp_beside(target: Path, suffix: str | None = None) -> Path:
+    """A hidden, unique temporary path beside ``target`` ending in ``suffix`` (default the
+    target's), its name within NAME_MAX however long the target's name is: a 250-character
+    output name is valid, and its temporary must be too, or the output is lost after a run."""
+    suffix = target.suffix if suffix is None else suffix
+    tag = f".{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp{suffix}"
+    room = NAME_MAX - len(os.fsencode(tag)) - 1
+    stem = target.stem
+    while len(os.fsencode(stem)) > room:
+        stem = stem[:-1]
+    return target.with_name(f".{stem}{tag}")
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """A temporary path beside ``path`` (same suffix, hidden name) to write to; renamed over
@@ -108,8 +146,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     if _special(target):
         yield target
         return
-    tmp = target.with_name(f".{target.stem}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
-                           f"{target.suffix}")
+    tmp = temp_beside(target)
     try:
         yield tmp
         os.replace(tmp, target)

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from controllers import registry
+from twin import files
 from twin.errors import BadInput
 
 STORED_NAME = "tuned_gains.json"
@@ -138,7 +139,7 @@ def write_gains_file(path: str | os.PathLike, entries: dict[str, dict],
         stored = data.setdefault("presets", {}).setdefault(preset, {})
         for name, entry in table.items():        # merged: a scale keeps its calibration
             stored[name] = {**stored.get(name, {}), **entry}
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = files.temp_beside(path, "")
     try:
         tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
         os.replace(tmp, path)

@@ -562,7 +562,7 @@ def _atomic_recording(path: str | os.PathLike, app_id: str,
                       blueprint: rrb.Blueprint) -> Iterator[rr.RecordingStream]:
     """A recording stream saving to a temporary file renamed to ``path`` on success only."""
     target = Path(path)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    tmp = files.temp_beside(target, "")
     off = BadInput("--record", "rerun logging is switched off (RERUN=off in the environment): "
                                "no recording written")
     if os.environ.get("RERUN", "").strip().lower() in ("0", "false", "off", "no"):
