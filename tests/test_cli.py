@@ -66,6 +66,13 @@ def test_missing_scenario_file_exits_2(tmp_path, capsys):
     assert "--scenario" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("name", ["{d}/" + "s" * 300 + ".toml", "s" * 300])
+def test_a_scenario_name_too_long_for_the_system_exits_2(tmp_path, capsys, name):
+    assert main(["run", "--scenario", name.format(d=tmp_path)]) == 2    # was an OSError, 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("hoist-twin run: --scenario: ")
+
+
 def test_bad_flag_exits_2_in_one_line(capsys):
     with pytest.raises(SystemExit) as e:
         main(["run", "--duration", "soon"])

@@ -389,7 +389,11 @@ def builtin_scenarios() -> dict[str, Path]:
 def resolve_path(path: str | Path) -> Path:
     """A scenario file, or the name of a built-in one (``deep_shaft_cycle``)."""
     p = Path(path)
-    if not p.exists() and p.suffix == "" and p.name == str(path):
+    try:
+        exists = p.exists()
+    except (OSError, ValueError):         # a name too long, a NUL byte: load() says so
+        exists = False
+    if not exists and p.suffix == "" and p.name == str(path):
         builtin = builtin_scenarios()
         if str(path) in builtin:
             return builtin[str(path)]
@@ -413,6 +417,8 @@ def load(path: str | Path | None) -> Scenario:
         raise BadInput("--scenario", f"cannot read {str(path)!r}: {e.strerror or e}") from None
     except UnicodeDecodeError:
         raise BadInput("--scenario", f"{path} is not a UTF-8 text (TOML) file") from None
+    except ValueError as e:                # embedded null byte
+        raise BadInput("--scenario", f"cannot read {str(path)!r}: {e}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
