@@ -293,6 +293,24 @@ def test_rerun_switched_off_is_an_error_not_a_missing_file(pid_run, tmp_path, mo
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("command", [["run", "--duration", "0.05", "--json", "{d}/r.json"],
+                                     ["table2", "--duration", "0.05"]])
+def test_rerun_switched_off_is_refused_before_the_run(tmp_path, monkeypatch, capsys, command):
+    """--record with RERUN=off: exit 2 before anything runs (it was refused after the run,
+    and the run's --json was never written)."""
+    from twin.io.cli import main
+    monkeypatch.setenv("RERUN", "off")
+    def no_run(*args, **kwargs):
+        raise AssertionError("the run started")
+    monkeypatch.setattr("twin.api.simulate", no_run)
+    monkeypatch.setattr("twin.studies.table2.run_table2", no_run)
+    record = str(tmp_path / ("r.rrd" if command[0] == "run" else "rec"))
+    assert main([*(c.format(d=tmp_path) for c in command), "-q", "--record", record]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--record: rerun logging is switched off" in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_ode_frames_give_a_note_not_a_scene(pid_run, tmp_path):
     ode = dataclasses.replace(pid_run, meta=_meta("pid", plant="ode"),
                               frame_qpos=np.zeros((len(pid_run.frame_qpos), 7)))

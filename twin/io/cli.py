@@ -1001,6 +1001,9 @@ def check_outputs(args: argparse.Namespace) -> None:
             files.check_output_dir(value(flag), flag)
             given.append((flag, value(flag)))
     files.check_distinct(given)
+    if getattr(args, "record", None) is not None:
+        from twin.io.recording import check_recording_enabled
+        check_recording_enabled()
 
 
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,

@@ -557,16 +557,26 @@ def _scene(run: _Run, params: PlantParams, k: float):
     return (geometry, frames, r.time_s[idx]), None
 
 
+def _off() -> BadInput:
+    return BadInput("--record", "rerun logging is switched off (RERUN=off in the environment): "
+                                "no recording written")
+
+
+def check_recording_enabled() -> None:
+    """BadInput naming --record when rerun logging is switched off (``RERUN=off``): checked
+    before a run that is to be recorded, not after it."""
+    if os.environ.get("RERUN", "").strip().lower() in ("0", "false", "off", "no"):
+        raise _off()
+
+
 @contextlib.contextmanager
 def _atomic_recording(path: str | os.PathLike, app_id: str,
                       blueprint: rrb.Blueprint) -> Iterator[rr.RecordingStream]:
     """A recording stream saving to a temporary file renamed to ``path`` on success only."""
     target = Path(path)
     tmp = files.temp_beside(target, "")
-    off = BadInput("--record", "rerun logging is switched off (RERUN=off in the environment): "
-                               "no recording written")
-    if os.environ.get("RERUN", "").strip().lower() in ("0", "false", "off", "no"):
-        raise off           # before making a stream, which would warn when dropped
+    off = _off()
+    check_recording_enabled()   # before making a stream, which would warn when dropped
     rec = rr.RecordingStream(app_id, recording_id=uuid.uuid4())
     if not rr.is_enabled(rec):
         raise off
