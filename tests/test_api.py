@@ -217,6 +217,13 @@ def test_the_registry_is_the_one_list_of_controllers():
     assert "hoist-twin" in help_text
 
 
+@pytest.mark.parametrize("text", ["my.mod:C\nx", 'a\\b"c:\td\x01e\x7f', "ünï:cödé"])
+def test_scenario_strings_round_trip_through_toml(text):
+    """Control characters are escaped in to_toml (a raw newline is no valid TOML string)."""
+    sc = twin.Scenario.from_dict({"controller": text})
+    assert twin.Scenario.from_toml(sc.to_toml()) == sc
+
+
 def test_scenario_round_trip_and_run(lab):
     sc = twin.Scenario.from_dict({"preset": "lab", "controller": "pid", "duration": 0.3,
                                   "plant_overrides": {"load_offset_m": 0.001},
