@@ -198,6 +198,12 @@ def test_events_are_validated(lab):
                                                 LoadChange(0.3, 0.4, -3.0)])
     with pytest.raises(BadInput, match=r"events\[0\].stop"):
         run(lab, NoControl(), [], 1.0, events=[LoadChange(0.5, 2.0, 1.0)])
+    # the mass is checked over time, not window by window in order of their ends: here it
+    # reaches -0.009 kg at 1 s (events 1 and 2 end together at 3 s with a net +4 kg)
+    unloads = [LoadChange(0.0, 1.0, -3.619), LoadChange(2.0, 3.0, 5.0), LoadChange(0.0, 3.0, -1.0)]
+    with pytest.raises(BadInput, match=r"more than the conveyance's 3.62 kg \(at 1 s\)") as e:
+        run(lab, NoControl(), [], 3.0, events=unloads)           # was: diverged at 0.1 ms
+    assert e.value.field == "events[0].mass_kg"
     with pytest.raises(BadInput, match="profile.distance_m"):
         run(lab, NoControl(), [], 1.0, profile=Profile("trapezoid", (3.0,), 0.1, 0.1))
 

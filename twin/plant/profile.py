@@ -462,21 +462,23 @@ def check_operations(p: PlantParams, profile: Profile | None, events: tuple[Even
             key = f"{prefix}hoist_distance_m"
         raise BadInput(key, f"the trip pays out {-low:g} m: the skip would hang on "
                             f"{longest:.4g} m of rope (at most {MAX_ROPE_M:g} m)")
-    loads = sorted((e for e in events if isinstance(e, LoadChange)), key=lambda e: e.stop)
-    total = 0.0
+    # the payload is piecewise linear in time: its extremes lie at the windows' ends, where
+    # it is checked (in time order; the event named is the last one to end by then)
+    loads = [e for e in events if isinstance(e, LoadChange)]
     heaviest = FIELDS["skip_mass_kg"].metadata["high"]
-    for e in loads:
-        total += e.mass_kg
-        if p.skip_mass_kg + total <= 0:
-            i = events.index(e)
+    for t in sorted({x for e in loads for x in (e.start, e.stop)}):
+        mass = p.skip_mass_kg + float(payload(tuple(loads), np.array([t]))[0])
+        if mass > 0 and mass <= heaviest:
+            continue
+        ended = [e for e in loads if e.stop <= t] or loads
+        e = max(ended, key=lambda e: (e.stop, -events.index(e)))
+        i = events.index(e)
+        if mass <= 0:
             raise BadInput(f"events[{i}].mass_kg", f"removes more than the conveyance's "
-                                                   f"{p.skip_mass_kg:g} kg")
-        if p.skip_mass_kg + total > heaviest:
-            i = events.index(e)
-            raise BadInput(f"events[{i}].mass_kg", f"loads the conveyance to "
-                                                   f"{p.skip_mass_kg + total:.4g} kg (at most "
-                                                   f"{heaviest:g} kg, the range of "
-                                                   "skip_mass_kg)")
+                                                   f"{p.skip_mass_kg:g} kg (at {t:g} s)")
+        raise BadInput(f"events[{i}].mass_kg", f"loads the conveyance to {mass:.4g} kg at "
+                                               f"{t:g} s (at most {heaviest:g} kg, the range "
+                                               "of skip_mass_kg)")
 
 
 def apply_estop(s: np.ndarray, v: np.ndarray, a: np.ndarray, t: np.ndarray,
