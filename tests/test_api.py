@@ -109,6 +109,12 @@ def test_a_diverging_step_raises_with_the_record(lab, monkeypatch):
     assert 0 < e.value.rollout.samples_done < 5000
 
 
+def _stepped(p, currents):
+    sim = twin.Simulation(p, duration_s=0.01)
+    sim.reset()
+    return sim.step(currents)
+
+
 @pytest.mark.parametrize("call, field", [
     (lambda p: Fault("right", "stuk", 0.0, 1.0, 2.0), "fault.kind"),
     (lambda p: Fault("middle", "stuck", 0.0, 1.0, 2.0), "fault.actuator"),
@@ -128,6 +134,29 @@ def test_a_diverging_step_raises_with_the_record(lab, monkeypatch):
     (lambda p: twin.make_controller("pid", p, gains={"kp": 1.0}), "gains"),
     (lambda p: twin.make_controller("none", p, gains={"kp": 1.0}), "gains"),
     (lambda p: twin.Simulation(p, "pid").step(), None),
+    (lambda p: _stepped(p, "ab"), "currents"),
+    (lambda p: _stepped(p, {"left": 1.0}), "currents"),
+    (lambda p: _stepped(p, [1.0, [2.0]]), "currents"),
+    (lambda p: _stepped(p, [1.0, "x"]), "currents"),
+    # a Scenario made directly, not parsed: its tables are checked as a file's are
+    (lambda p: twin.Scenario(plant_overrides=[1]).validate(), "plant_overrides"),
+    (lambda p: twin.Scenario(profile="fast").validate(), "profile"),
+    (lambda p: twin.Scenario(profile={"bogus": 1.0}).validate(), "profile.bogus"),
+    (lambda p: twin.Scenario(faults=5).validate(), "faults"),
+    (lambda p: twin.Scenario(plant_overrides=[1]).simulate(), "plant_overrides"),
+    (lambda p: twin.Scenario(duration=-1.0).simulate(), "duration"),
+    (lambda p: twin.Scenario.from_toml(b"duration = 1.0"), "scenario"),
+    (lambda p: twin.Scenario.load(5), "--scenario"),
+    (lambda p: twin.simulate(p, "pid", duration_s=0.01, meta=5), "meta"),
+    (lambda p: twin.Simulation(p, "pid", duration_s=0.01, meta=[1]), "meta"),
+    (lambda p: twin.design_model(None), "params"),
+    (lambda p: twin.condition_faults(4, "x"), "duration"),
+    (lambda p: twin.condition_faults(4, -1.0), "duration"),
+    (lambda p: twin.record(5, "run.rrd"), "rollout"),
+    (lambda p: twin.simulate(p, "pid", duration_s=0.01, events=5), "events"),   # TypeError
+    (lambda p: twin.simulate(p, "pid", faults=[Fault("right", "stuck", 0.0, 0.0105, 0.0106)],
+                             duration_s=0.02), "faults[0].stop"),      # acts on no sample
+    (lambda p: twin.Simulation(p, "pid", duration_s=0.01, events=None), "events"),
 ])
 def test_the_api_refuses_what_the_cli_refuses(lab, call, field):
     if field is None:
@@ -186,6 +215,13 @@ def test_the_registry_is_the_one_list_of_controllers():
     assert table2.CONTROLLERS == campaign.DEFAULT_CONTROLLERS == registry.tuned_names()
     help_text = build_parser().format_help()
     assert "hoist-twin" in help_text
+
+
+@pytest.mark.parametrize("text", ["my.mod:C\nx", 'a\\b"c:\td\x01e\x7f', "ünï:cödé"])
+def test_scenario_strings_round_trip_through_toml(text):
+    """Control characters are escaped in to_toml (a raw newline is no valid TOML string)."""
+    sc = twin.Scenario.from_dict({"controller": text})
+    assert twin.Scenario.from_toml(sc.to_toml()) == sc
 
 
 def test_scenario_round_trip_and_run(lab):

@@ -228,6 +228,7 @@ def test_the_runner_uses_the_case_seed(monkeypatch):
     (["--sides", "middle"], "--sides"),
     (["--loads", "0"], "--loads"),
     (["--window", "0"], "--window"),
+    (["--window", "0.0004", "--onsets", "0.0101", "--duration", "0.02"], "--window"),
     (["--seed", "-3"], "--seed"),
     (["--scheduler", "http://localhost:8786"], "--scheduler"),
     (["--preset", "moon"], "--preset"),
@@ -242,6 +243,19 @@ def test_bad_flags_exit_2_with_one_line(flags, flag, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and flag in err
     assert not (tmp_path / "c.csv").exists()
+
+
+def test_a_csv_that_is_no_campaign_table_is_refused_before_the_pool(tmp_path, monkeypatch,
+                                                                      capsys):
+    other = tmp_path / "other.csv"
+    other.write_text("a,b\n1,2\n")
+    def no_pool(scheduler, workers):
+        raise AssertionError("the executor was made before the CSV was checked")
+    monkeypatch.setattr(cli, "make_executor", no_pool)
+    assert main(["campaign", "-q", "--csv", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--csv" in err and "not a campaign table" in err
+    assert other.read_text() == "a,b\n1,2\n"
 
 
 def test_missing_dask_is_one_line_naming_the_flag(monkeypatch):

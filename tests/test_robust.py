@@ -293,6 +293,72 @@ def test_a_failing_controller_ends_the_run_with_its_record(plant):
         assert e.value.rollout.samples_done == 50
 
 
+EXITING_MODULE = """
+import sys
+
+class ExitInit:
+    def __init__(self, model):
+        sys.exit(4)
+
+class ExitStep:
+    def __init__(self, model):
+        pass
+    def reset(self):
+        pass
+    def step(self, t, y):
+        sys.exit(5)
+
+class RaiseReset:
+    def __init__(self, model):
+        pass
+    def reset(self):
+        raise RuntimeError("no reset")
+    def step(self, t, y):
+        return [0.0, 0.0]
+"""
+
+
+def test_a_user_controller_that_exits_or_fails_in_reset_is_no_exit_code_of_its_own(
+        tmp_path, monkeypatch, capsys):
+    """sys.exit() in user code is the user's failure (exit 2 before the run, exit 1 in it),
+    not the process's exit code; a reset() that raises fails the run like step()."""
+    (tmp_path / "exiting_ctrl.py").write_text(EXITING_MODULE)
+    (tmp_path / "exiting_import.py").write_text("import sys\nsys.exit(3)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for name, code, words in [("exiting_import:X", 2, "--controller: cannot import"),
+                              ("exiting_ctrl:ExitInit", 2, "--controller: exiting_ctrl"),
+                              ("exiting_ctrl:ExitStep", 1, "step() raised SystemExit: 5"),
+                              ("exiting_ctrl:RaiseReset", 1,
+                               "reset() raised RuntimeError: no reset")]:
+        assert main(["run", "-q", "--controller", name, "--duration", "0.01"]) == code, name
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err, err
+    with pytest.raises(twin.ControllerFailed, match="reset"):
+        twin.simulate(LAB, "exiting_ctrl:RaiseReset", duration_s=0.01)
+
+
+ROUND_TRIP = """
+import pickle
+from twin.errors import BadInput, ControllerFailed, SimulationDiverged, SimulationFailed
+for e in (BadInput("faults[0].stop", "no sample"), SimulationDiverged(1.5, "x", 2.0),
+          ControllerFailed(0.25, "step() raised"), SimulationFailed(1.0, "stopped")):
+    back = pickle.loads(pickle.dumps(e))
+    assert type(back) is type(e) and str(back) == str(e) and back.__dict__ == e.__dict__, e
+print("ok")
+"""
+
+
+def test_the_errors_cross_process_boundaries_intact():
+    """The errors pickle on their own, so a BadInput raised in a campaign's worker process
+    reaches the caller as BadInput: it could not be unpickled, and the pool reported "a local
+    worker process died". In a fresh interpreter: distributed, once imported (as in this
+    test module), makes every exception picklable its own way (tblib)."""
+    out = subprocess.run([sys.executable, "-c", ROUND_TRIP], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(Path(twin.__file__).parents[1])},
+                         timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-500:]
+
+
 @pytest.mark.parametrize("plant", ["mujoco", "ode"])
 def test_a_huge_command_is_clipped_by_the_drive_and_never_reaches_mujoco(plant, capfd):
     lim = LAB.current_limit_a
@@ -334,7 +400,9 @@ def test_gains_of_the_wrong_types_are_refused(tmp_path):
     (["--trace", "{d}/missing/r.csv"], "--trace"), (["--record", "{d}"], "--record"),
     (["--json", "{d}/x", "--trace", "{d}/x"], "--trace"),
     (["--json", "{d}/x", "--record", "{d}/./x"], "--record"),
-    (["--json", "-", "--trace", "-"], "--trace"), (["--json", "/sys/r.json"], "--json")])
+    (["--json", "-", "--trace", "-"], "--trace"), (["--json", "/sys/r.json"], "--json"),
+    (["--json", "{d}/" + "n" * 300 + ".json"], "--json"),      # ENAMETOOLONG: an OSError
+    (["--record", "{d}/" + "n" * 300 + "/r.rrd"], "--record")])
 def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, flags, field):
     def no_run(*args, **kwargs):
         raise AssertionError("the run started")
@@ -366,6 +434,21 @@ def test_a_failed_run_writes_its_outputs_up_to_the_failure(tmp_path, capsys, mon
     assert doc["metrics"]["within_regulation"] is False
     assert len(list(csv.reader((out / "r.csv").open()))) == 51
     assert sorted(p.name for p in out.iterdir()) == ["r.csv", "r.json"]   # no temporary left
+
+
+def test_an_output_with_the_longest_valid_name_is_written(tmp_path, capsys):
+    """A 250-character file name is valid; its temporary (hidden, pid, tag) must fit in
+    NAME_MAX too, or the outputs fail after the run, lost."""
+    stem = str(tmp_path / ("n" * 245))
+    outs = {"--json": stem + ".json", "--trace": stem + ".csv", "--record": stem + ".rrd"}
+    assert main(["run", "-q", "--controller", "pid", "--duration", "0.01",
+                 *[x for kv in outs.items() for x in kv]]) == 0, capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(Path(p).name
+                                                                 for p in outs.values())
+    assert json.loads(Path(outs["--json"]).read_text())["samples"] == 10
+    with pytest.raises(twin.BadInput, match="NUL") as e:
+        files.check_output_file("r\x00.json", "path")
+    assert e.value.field == "path"
 
 
 def test_an_output_is_replaced_whole_or_not_at_all(tmp_path):

@@ -45,13 +45,14 @@ from twin.studies.campaign import (
     CampaignSpec,
     Operation,
     figures,
+    read_table,
     resolve_gains,
     run_campaign,
     summarize,
     summary_text,
     to_json,
 )
-from twin.studies.executors import make_executor
+from twin.studies.executors import MAX_WORKERS, make_executor
 
 
 class _Parser(argparse.ArgumentParser):
@@ -447,7 +448,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from twin.studies.validate import CASES, run_validation
 
     letters = None
-    if args.cases:
+    if args.cases is not None:
         letters = tuple(s.strip() for s in args.cases.split(","))
         bad = [c for c in letters if c not in CASES]
         if bad or not letters:
@@ -537,7 +538,9 @@ def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenari
     for path in paths:
         try:
             sc = load_scenario(path)
-            sc.validate()
+            # with what its runs would cost: the tuner's runs would fail one by one (each
+            # a BadInput, scored as a diverged run) instead
+            sc.validate(resources=True)
         except BadInput as e:                  # name the flag and file as well as the key
             field = "--scenarios" if e.field == "--scenario" else f"{path}: {e.field}"
             raise BadInput(field, str(e).split(": ", 1)[1]) from None
@@ -600,6 +603,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if not 1 <= budget <= MAX_TUNING_BUDGET:
         raise BadInput("--budget", f"must be in [1, {MAX_TUNING_BUDGET}] rollouts (got "
                                    f"{budget})")
+    if isinstance(args.workers, bool) or not 1 <= args.workers <= MAX_WORKERS:
+        raise BadInput("--workers", f"must be an integer in [1, {MAX_WORKERS}] (got "
+                                    f"{args.workers!r})")
+    if args.scheduler is not None and args.preset == "lab":
+        raise BadInput("--scheduler", "needs --preset other than lab (lab tuning runs in "
+                                      "this process)")
     human, note = _human(args), _stderr(args)
     if args.scale_only and args.preset == "lab":
         raise BadInput("--scale-only", "needs --preset other than lab")
@@ -680,8 +689,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from twin.studies.bench import CONTROLLERS, run_benchmarks
 
-    if not args.duration > 0:
-        raise BadInput("--duration", f"must be positive (got {args.duration})")
+    # the gate of every run, before the first one (a huge or infinite --duration included)
+    check_run(PRESETS["lab"], None, [], args.duration, 0, "mujoco",
+              fields=RunFields(duration="--duration"))
     with _bar(args, total=len(CONTROLLERS), desc="bench", unit="loop") as bar:
         res = run_benchmarks(print_fn=_human(args), duration_s=args.duration,
                              progress=lambda: bar.update(1))
@@ -892,6 +902,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     n = len(spec.cases())
     t0 = time.perf_counter()
     gains = resolve_gains(spec, args.gains)
+    if args.resume and Path(args.csv).exists():
+        read_table(args.csv)         # a file that is no campaign table: refused before the pool
     ex = make_executor(args.scheduler, args.workers)
     if args.scheduler is not None:
         # distributed logs a lost scheduler or worker as tracebacks on stderr; the campaign
@@ -989,6 +1001,9 @@ def check_outputs(args: argparse.Namespace) -> None:
             files.check_output_dir(value(flag), flag)
             given.append((flag, value(flag)))
     files.check_distinct(given)
+    if getattr(args, "record", None) is not None:
+        from twin.io.recording import check_recording_enabled
+        check_recording_enabled()
 
 
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,

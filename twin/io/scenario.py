@@ -4,6 +4,7 @@ validation. Bad input raises ``BadInput`` naming the key; the CLI turns it into 
 
 from __future__ import annotations
 
+import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -68,6 +69,9 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, text: str) -> Scenario:
+        if not isinstance(text, str):
+            raise BadInput("scenario", f"must be the text of a TOML file (got "
+                                       f"{type(text).__name__})")
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
@@ -158,6 +162,15 @@ class Scenario:
                                          "package.module:ClassName)")
         if self.condition is not None:
             condition_faults(self.condition)
+        # a Scenario made directly (not parsed from a file) has had no type checks yet
+        if not isinstance(self.plant_overrides, dict):
+            raise BadInput("plant_overrides", f"must be a table of parameter values (got "
+                                              f"{type(self.plant_overrides).__name__})")
+        if not isinstance(self.faults, tuple | list):
+            raise BadInput("faults", f"must be a list of twin.Fault (got "
+                                     f"{type(self.faults).__name__})")
+        if self.profile is not None:
+            _parse_profile(self.profile, None)
         p = self.params()
         check_run(p, None, self.fault_list(), self.duration, self.seed, self.plant,
                   self.profile_obj(p), self.events,
@@ -166,6 +179,7 @@ class Scenario:
 
     def simulate(self, gains: Any = None):
         """Run the scenario (``twin.simulate``) and return the Rollout."""
+        self.validate()
         meta = {"condition": self.condition}
         p = self.params()
         return simulate(p, self.controller, faults=self.fault_list(),
@@ -292,8 +306,22 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, float):
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return '"' + "".join(_toml_char(c) for c in v) + '"'
     raise TypeError(f"cannot write {v!r} to TOML")
+
+
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n",
+                 "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_char(c: str) -> str:
+    """``c`` inside a TOML basic string: escaped if it must be (a control character cannot
+    stand in one, so a value holding one would not read back)."""
+    if c in _TOML_ESCAPES:
+        return _TOML_ESCAPES[c]
+    if ord(c) < 0x20 or ord(c) == 0x7F:
+        return f"\\u{ord(c):04X}"
+    return c
 
 
 _TYPE_NAMES = {str: "a string", int: "an integer", float: "a number", bool: "true or false",
@@ -375,7 +403,11 @@ def builtin_scenarios() -> dict[str, Path]:
 def resolve_path(path: str | Path) -> Path:
     """A scenario file, or the name of a built-in one (``deep_shaft_cycle``)."""
     p = Path(path)
-    if not p.exists() and p.suffix == "" and p.name == str(path):
+    try:
+        exists = p.exists()
+    except (OSError, ValueError):         # a name too long, a NUL byte: load() says so
+        exists = False
+    if not exists and p.suffix == "" and p.name == str(path):
         builtin = builtin_scenarios()
         if str(path) in builtin:
             return builtin[str(path)]
@@ -389,6 +421,9 @@ def load(path: str | Path | None) -> Scenario:
     CLI flags are merged)."""
     if path is None:
         return Scenario()
+    if not isinstance(path, str | os.PathLike):
+        raise BadInput("--scenario", f"must be a file name or a built-in scenario's name (got "
+                                     f"{type(path).__name__})")
     path = resolve_path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -396,6 +431,8 @@ def load(path: str | Path | None) -> Scenario:
         raise BadInput("--scenario", f"cannot read {str(path)!r}: {e.strerror or e}") from None
     except UnicodeDecodeError:
         raise BadInput("--scenario", f"{path} is not a UTF-8 text (TOML) file") from None
+    except ValueError as e:                # embedded null byte
+        raise BadInput("--scenario", f"cannot read {str(path)!r}: {e}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

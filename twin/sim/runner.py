@@ -226,12 +226,44 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
         if not isinstance(f, Fault):
             raise BadInput(key, f"must be a twin.Fault (got {type(f).__name__})")
         f.validate(duration_s, key, p)
+        if not covers_a_sample(f, p.control_period_s, duration_s):
+            raise BadInput(f"{key}.stop", f"window [{f.start:g}, {f.stop:g}) s holds no control "
+                                          f"sample (one every {p.control_period_s:g} s): the "
+                                          "fault would never act")
     if resources:
         check_budget(p, float(duration_s), plant, fields, wound_m(profile))
     elif round(duration_s / p.control_period_s) < 1:
         raise BadInput(fields.duration, f"{duration_s!r} s is shorter than one control period "
                                         f"({p.control_period_s:g} s)")
     return out
+
+
+def covers_a_sample(f: Fault, period: float, duration_s: float) -> bool:
+    """Whether a sample time k period (k < the run's samples) lies in ``f``'s window
+    ``[start, stop)``, with the arithmetic of ``FaultSchedule.build``."""
+    k = max(0, math.ceil(f.start / period))
+    while k > 0 and (k - 1) * period >= f.start:
+        k -= 1
+    while k * period < f.start:
+        k += 1
+    return k < round(duration_s / period) and k * period < f.stop
+
+
+def event_tuple(events: Any) -> Any:
+    """``events`` (one event or an iterable of them) as a tuple; anything else unchanged, for
+    :func:`check_run` to refuse naming ``events``."""
+    if isinstance(events, Estop | LoadChange):
+        return (events,)
+    if isinstance(events, Iterable) and not isinstance(events, str | bytes):
+        return tuple(events)
+    return events
+
+
+def check_meta(meta: Any) -> None:
+    """``meta`` (extra entries for the record's ``meta``) is None or a dict with string keys."""
+    if meta is not None and (not isinstance(meta, dict) or
+                             not all(isinstance(k, str) for k in meta)):
+        raise BadInput("meta", f"must be a dict with string keys, or None (got {meta!r:.60})")
 
 
 def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
@@ -245,8 +277,9 @@ def run(p: PlantParams, controller: Controller, faults: Iterable[Fault] = (),
     as ``twin.plant.profile``. The same inputs and seed give identical results, in any
     thread. ``on_chunk(record, k0, k1)`` is called every ``chunk_s`` simulated seconds
     (:func:`~twin.sim.loop.run_loop`; live streams and progress bars)."""
-    events = tuple([events] if isinstance(events, Estop | LoadChange) else events)
+    events = event_tuple(events)
     faults = check_run(p, controller, faults, duration_s, seed, plant, profile, events)
+    check_meta(meta)
     chunk = 1
     if on_chunk is not None:
         if not callable(on_chunk):
