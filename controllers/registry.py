@@ -247,3 +247,31 @@ def build(name_or_path: str, model: DesignModel, gains: Any = None) -> Any:
 def gains_dict(gains: Any) -> dict[str, Any] | None:
     """A gains dataclass as a plain dict (None stays None)."""
     return dataclasses.asdict(gains) if dataclasses.is_dataclass(gains) else gains
+
+
+def identity_dict(gains: Any) -> Any:
+    """A gains dataclass as the plain dict that is stored and fingerprinted: its
+    ``dataclasses.asdict`` without the opt-in fields (``metadata={"opt_in": True}``, nested
+    ones too) that are at their default. A gain set written before such a field was added
+    keeps its file entry and its fingerprint (campaign rows are reused); loading it gives the
+    default. Anything but a dataclass is returned as it is."""
+    if not dataclasses.is_dataclass(gains) or isinstance(gains, type):
+        return gains
+    out = {}
+    for f in dataclasses.fields(gains):
+        v = getattr(gains, f.name)
+        if f.metadata.get("opt_in") and f.default is not dataclasses.MISSING \
+                and v == f.default and type(v) is type(f.default):
+            continue
+        out[f.name] = identity_dict(v) if dataclasses.is_dataclass(v) else _plain(v)
+    return out
+
+
+def _plain(v: Any) -> Any:
+    """What ``dataclasses.asdict`` makes of a non-dataclass field value."""
+    return dataclasses.asdict(_Box(v))["v"]
+
+
+@dataclass
+class _Box:
+    v: Any

@@ -295,7 +295,7 @@ def tune(name: str, budget: int = DEFAULT_BUDGET, preset: str = "lab",
         result["objective"] = spec.describe()
     result.update({"method": method, "objective_rms_n": score, "start_objective_rms_n": start,
                    "budget": budget, "evaluations": evaluations, "finite": finite,
-                   "tuned": point, "gains": dataclasses.asdict(gains)})
+                   "tuned": point, "gains": registry.identity_dict(gains)})
     return result
 
 
@@ -566,7 +566,7 @@ def tune_preset(names: tuple[str, ...], preset: str, cases: tuple[PresetCase, ..
                      "budget": budget, "evaluations": budget + 1,
                      "finite": int(np.isfinite(mine).sum()), "segments": segments,
                      "cases": [c.label for c in cases], "tuned": point,
-                     "gains": dataclasses.asdict(gains)}
+                     "gains": registry.identity_dict(gains)}
     if verify:
         full = PresetObjective(cases, None)
         vjobs = [(name, finals[name], {}, full) for name in names]     # the stored gains

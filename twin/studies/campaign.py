@@ -374,7 +374,7 @@ def gains_id(gains: Any) -> str:
     """A short fingerprint of a gain set ("-" for none): rows of other gains are not reused."""
     if gains is None:
         return "-"
-    data = dataclasses.asdict(gains) if dataclasses.is_dataclass(gains) else gains
+    data = registry.identity_dict(gains)     # opt-in fields at their default left out
     text = json.dumps(data, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
@@ -632,7 +632,7 @@ def to_json(spec: CampaignSpec, gains: dict[str, Any], rows: list[dict[str, Any]
     """The campaign's ``--json`` document: grid, gains, summary and rows (JSON-safe)."""
     columns = table_columns(rows)
     out = {"campaign": {**spec.describe(), "gains": {
-                _gains_key(c): {"gains_id": gains_id(g), "gains": dataclasses.asdict(g)
+                _gains_key(c): {"gains_id": gains_id(g), "gains": registry.identity_dict(g)
                                 if dataclasses.is_dataclass(g) else None}
                 for c, g in gains.items()}},
            "summary": {c: {k: json_value(v) for k, v in d.items()}
