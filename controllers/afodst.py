@@ -15,14 +15,14 @@ from controllers.dsc import DscGains, DynamicSurface
 from controllers.observer import FaultObserver, ObserverGains
 
 COMPENSATION_RULES = ("efficiency", "share", "full")
-# The opt-in step-1 variants "gated" and "follow" (dsc.py): their gate h is a latch on the
+# The opt-in step-1 variant "follow" (dsc.py): its gate h is a latch on the
 # weaker EMA's estimated torque efficiency eta_hat: h = 0 from the sample eta_hat falls to the
 # first value (it cannot track: a dead EMA reads 0-0.06 within 0.5 s on the deep shaft) until
 # it is back above the second (recovered), h = 1 otherwise. A weakened EMA keeps h = 1 (60 %
 # loss: 0.42 on the deep shaft, 0.25-0.33 on the lab; the lab's dead EMA of condition 4 reads
 # 0.17-0.20, friction-held, not back-driven). A latch because a dead EMA's estimate wanders up to
-# ~0.2 and h must be exactly 0 while it is back-driven: at h = 0.015 "gated"'s healthy
-# carriage still ran the opposite way at 0.6 times the dead one's speed. With the "share" or
+# ~0.2 and h must be exactly 0 while it is back-driven: at h = 0.015 (a continuous gate) the
+# healthy carriage still ran the opposite way at 0.6 times the dead one's speed. With the "share" or
 # "full" compensation, or without the calibrated dead band, eta_hat stays 1 and so does h.
 STEP1_GATE_EFFICIENCY = (0.1, 0.5)
 
@@ -164,7 +164,7 @@ class AfodstControl:
         d_f = t1 - t2
         if dsc.g.step1_split == "paper":
             dsc.virtual_speeds(d_f, y.carriage_velocity_m_s, mu)
-        else:                     # opt-in step-1 variants (dsc.py); gate: last sample's eta_hat
+        else:                     # the opt-in step-1 variant (dsc.py); gate: last sample's eta_hat
             e1, e2 = self.eta_hat
             lo, hi = STEP1_GATE_EFFICIENCY
             weakest = e1 if e1 < e2 else e2

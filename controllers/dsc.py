@@ -7,32 +7,20 @@ Step 1 (eqs. 28-35), E1 = z1 - F_ref:
     alpha_1 = (1 + sin theta_qx) / (2 k_ema),
     z3d(1) = mu X / (z_bc z_gb),  z3d(2) = (mu - 1) X / (z_bc z_gb)     (so z(z3d1 - z3d2) = X)
     psihat_1' = varpi_1 (E1 R_1 - rho_1 psihat_1)
-Opt-in step-1 variants (``DscGains.step1_split``; default "paper", eq. 35 as above). With the
+Opt-in step-1 variant (``DscGains.step1_split``; default "paper", eq. 35 as above). With the
 paper's split a dead, back-driven EMA makes the healthy carriage run the opposite way,
-(1 - mu)/mu times as fast (docs/deep_shaft.md). With Y = X - (d_s'(1) - d_s'(2)) (the
-correction) and s_m = (d_s(1) + d_s(2)) / 2 - s_m(0) (s_m(0): the mean carriage position at the
-first sample after reset), k_cm = ``common_mode_rate`` (1/s):
-"own": each rotor follows its own carriage plus its share of the correction,
-    z3d(1) = (d_s'(1) + mu Y - k_cm s_m) / z,  z3d(2) = (d_s'(2) + (mu - 1) Y - k_cm s_m) / z;
-  the healthy carriage follows the dead one, but nothing holds the common mode at k_cm = 0.
-"gated": the same with the common-mode terms switched in by a health gate h in [0, 1] that
-  the caller passes (AFODST: from the weaker EMA's estimated torque efficiency, afodst.py),
-    z3d(1) = (d_s'(1) + mu Y - h ((1 - mu) d_s'(1) + mu d_s'(2) + k_cm s_m)) / z,
-    z3d(2) = (d_s'(2) + (mu - 1) Y - h ((1 - mu) d_s'(1) + mu d_s'(2) + k_cm s_m)) / z.
-  At h = 1 this is the paper's law plus the position loop (algebraically, for every mu:
-  d_s'(1) - mu (d_s'(1) - d_s'(2)) = (1 - mu) d_s'(1) + mu d_s'(2), so z3d(1) = (mu X -
-  k_cm s_m) / z); at h = 0 it is "own" without the position loop: a dead EMA's carriage cannot
-  be pulled back, and a common-mode term that only the healthy EMA can follow is a
-  differential one the slow tension loop must cancel.
-"follow": the paper's split plus, added equally to both rotors, the carriage velocity of the
-  EMA ``weak`` (AFODST: the one with the lower eta_hat) while it cannot track, and the
-  position loop while both can:
+(1 - mu)/mu times as fast (docs/deep_shaft.md). "follow" adds, equally to both rotors, the
+carriage velocity of the EMA ``weak`` (AFODST: the one with the lower eta_hat) while it cannot
+track (the gate h = 0, passed by the caller), and a common-mode carriage-position loop while
+both can (h = 1), with s_m = (d_s(1) + d_s(2)) / 2 - s_m(0) (s_m(0): the mean carriage position
+at the first sample after reset) and k_cm = ``common_mode_rate`` (1/s):
     z3d(1) = (mu X + (1 - h) d_s'(weak) - h k_cm s_m) / z,
     z3d(2) = ((mu - 1) X + (1 - h) d_s'(weak) - h k_cm s_m) / z.
-  At h = 0 with the left EMA dead the healthy one's EMA force rate is
-  k_ema (mu (d_s'(1) - d_s'(2)) + (mu - 1) Y): it is damped towards the dead carriage's
-  velocity (the paper's damping -mu d_s'(2) kept, its cross term (mu - 1) d_s'(1) cancelled).
-Each keeps z (z3d(1) - z3d(2)) = X, so step 1's Lyapunov argument is unchanged.
+At h = 0 with the left EMA dead the healthy one's EMA force rate is
+k_ema (mu (d_s'(1) - d_s'(2)) + (mu - 1) Y), Y = X - (d_s'(1) - d_s'(2)): it is damped towards
+the dead carriage's velocity (the paper's damping -mu d_s'(2) kept, its cross term
+(mu - 1) d_s'(1) cancelled). Two other variants were measured and left out (docs/deep_shaft.md).
+It keeps z (z3d(1) - z3d(2)) = X, so step 1's Lyapunov argument is unchanged.
 Filter (eq. 36): theta_f zbar' + zbar = z3d, zbar(0) = z3d(0).
 Step 2 (eqs. 37-44), per EMA, E2 = z3 - zbar, |E2| < w (barrier), gamma = 1/(w^2 - E2^2):
     u = (1/b1) [b2 z3 + b3 z2 - eta_2 sgn((gamma+1) E2) - psihat_2^T R_2 - sigma_2 E2
@@ -91,7 +79,7 @@ class DscGains:
             raise ValueError(f"common_mode_rate must be >= 0 (got {self.common_mode_rate!r})")
 
 
-STEP1_SPLITS = ("paper", "own", "gated", "follow")
+STEP1_SPLITS = ("paper", "follow")
 
 
 class DynamicSurface:
@@ -126,15 +114,15 @@ class DynamicSurface:
         self.x = 0.0
         self.e2 = [0.0, 0.0]
         self.z3d = [0.0, 0.0]
-        self.mean_position0: float | None = None   # s_m(0) of the "own" split
+        self.mean_position0: float | None = None   # s_m(0) of the "follow" split
         self._out = np.zeros(2)
 
     def virtual_speeds(self, d_f: float, carriage_velocity: np.ndarray, mu: float,
                        carriage_position: np.ndarray | None = None,
                        health: float = 1.0, weak: int = 0) -> list[float]:
         """Step 1: the rotor speed references z3d(1), z3d(2) (rad/s) for allocation mu.
-        ``carriage_position`` is used only by the opt-in splits' common-mode loop, ``health``
-        (the gate h in [0, 1]) only by "gated"."""
+        ``carriage_position``, ``health`` (the gate h in [0, 1]) and ``weak`` are used only by
+        the opt-in "follow" split."""
         f_ref, alpha1, sigma1, eta1, boundary, k, rho, z = self._k1
         e1 = d_f - f_ref
         # the RBF layer and sum(psi * R) written out (hot loop; same expressions as the
@@ -159,7 +147,7 @@ class DynamicSurface:
         self.e1, self.x = e1, x
         if self.g.step1_split == "paper":
             self.z3d = [mu * x / z, (mu - 1.0) * x / z]
-        elif self.g.step1_split == "follow":
+        else:                                               # "follow"
             h = 0.0 if health < 0.0 else health
             h = 1.0 if 1.0 < h else h
             cm = 0.0
@@ -172,23 +160,6 @@ class DynamicSurface:
                 cm = h * k_cm * (s_m - self.mean_position0)
             common = (1.0 - h) * (v0 if weak == 0 else v1) - cm
             self.z3d = [(mu * x + common) / z, ((mu - 1.0) * x + common) / z]
-        else:
-            y = x - (v0 - v1)
-            cm = 0.0
-            k_cm = self.g.common_mode_rate
-            if k_cm > 0 and carriage_position is not None:
-                p0, p1 = carriage_position.tolist()
-                s_m = 0.5 * (p0 + p1)
-                if self.mean_position0 is None:
-                    self.mean_position0 = s_m
-                cm = k_cm * (s_m - self.mean_position0)
-            if self.g.step1_split == "gated":
-                # h = 1: both EMAs track (common mode held by the rotors plus the position
-                # loop); h = 0: one cannot (it follows its own carriage, "own")
-                h = 0.0 if health < 0.0 else health
-                h = 1.0 if 1.0 < h else h
-                cm = h * ((1.0 - mu) * v0 + mu * v1 + cm)
-            self.z3d = [(v0 + mu * y - cm) / z, (v1 + (mu - 1.0) * y - cm) / z]
         return self.z3d
 
     def currents(self, speed: np.ndarray, ema_force: np.ndarray,

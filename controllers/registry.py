@@ -9,6 +9,7 @@ as a second argument when gains are given).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import importlib
 import math
@@ -263,15 +264,6 @@ def identity_dict(gains: Any) -> Any:
         if f.metadata.get("opt_in") and f.default is not dataclasses.MISSING \
                 and v == f.default and type(v) is type(f.default):
             continue
-        out[f.name] = identity_dict(v) if dataclasses.is_dataclass(v) else _plain(v)
+        # a plain value as dataclasses.asdict gives it (a deep copy)
+        out[f.name] = identity_dict(v) if dataclasses.is_dataclass(v) else copy.deepcopy(v)
     return out
-
-
-def _plain(v: Any) -> Any:
-    """What ``dataclasses.asdict`` makes of a non-dataclass field value."""
-    return dataclasses.asdict(_Box(v))["v"]
-
-
-@dataclass
-class _Box:
-    v: Any

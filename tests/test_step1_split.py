@@ -1,6 +1,6 @@
 """The opt-in step-1 variants of AFODST's dynamic surface control (controllers/dsc.py,
 ``DscGains.step1_split``): the default is the paper's law bit for bit, the stored gains and
-their fingerprints are unchanged, and every variant keeps z (z3d(1) - z3d(2)) = X."""
+their fingerprints are unchanged, and the "follow" variant keeps z (z3d(1) - z3d(2)) = X."""
 
 from __future__ import annotations
 
@@ -45,10 +45,9 @@ def test_default_is_the_papers_split_bit_for_bit():
     assert np.array_equal(paper, _run(AfodstGains(dsc=DscGains(common_mode_rate=0.2))))
 
 
-@pytest.mark.parametrize("split", ["own", "gated", "follow"])
 @pytest.mark.parametrize("health", [0.0, 0.4, 1.0])
-def test_variants_keep_the_difference_x(split, health):
-    dsc = DynamicSurface(MODEL, DscGains(step1_split=split, common_mode_rate=0.3))
+def test_follow_keeps_the_difference_x(health):
+    dsc = DynamicSurface(MODEL, DscGains(step1_split="follow", common_mode_rate=0.3))
     pos, vel = np.array([0.01, -0.02]), np.array([3e-4, -1e-4])
     for weak in (0, 1):
         z3d = dsc.virtual_speeds(0.37, vel, 0.2, pos + 0.005, health, weak)
@@ -66,18 +65,10 @@ def test_follow_at_full_health_is_the_papers_law_and_at_zero_follows_the_weak_ca
                                rtol=1e-12)
 
 
-def test_gated_at_full_health_is_the_papers_law():
-    z, vel = MODEL.transmission_m_rad, np.array([3e-4, -1e-4])
-    dsc = DynamicSurface(MODEL, DscGains(step1_split="gated"))
-    for mu in (0.1, 0.5, 0.9):
-        z3d = dsc.virtual_speeds(0.37, vel, mu, np.zeros(2), 1.0)
-        np.testing.assert_allclose(z3d, [mu * dsc.x / z, (mu - 1) * dsc.x / z], rtol=1e-9,
-                                   atol=1e-15)
-
-
 def test_unknown_split_and_negative_rate_are_refused():
-    with pytest.raises(ValueError, match="step1_split"):
-        DscGains(step1_split="mine")
+    for bad in ("mine", "own", "gated"):             # measured and left out (docs)
+        with pytest.raises(ValueError, match="step1_split"):
+            DscGains(step1_split=bad)
     with pytest.raises(ValueError, match="common_mode_rate"):
         DscGains(common_mode_rate=-1.0)
     with pytest.raises(registry.ControllerError):
@@ -109,3 +100,24 @@ def test_stored_designs_keep_the_fingerprints_of_the_committed_campaigns():
     assert gains_id(stored_gains("afodst")) == "04d765fedf94"
     deep = stored_preset_entry("afodst", "deep-shaft")["design"]["gains"]
     assert gains_id(registry.get("afodst").gains_from_dict(deep)) == "2d4cbcd0513a"
+
+
+@pytest.mark.slow
+def test_follow_holds_a_dead_back_driven_ema_on_the_deep_shaft():
+    """docs/deep_shaft.md: the empty skip loaded at the bottom with the left EMA dead. The
+    paper's split drives the healthy carriage the wrong way until a rope goes slack; "follow"
+    keeps dF/F_avg inside the 10 % band with both ropes taut."""
+    import twin
+    from twin.io.scenario import Scenario
+    base = Scenario.load("deep_shaft_load")
+    p = base.params()
+    g = twin.make_controller("afodst", p).g
+    dead = [twin.Fault("left", "efficiency", 1.0, 5.0, 15.0)]
+    runs = {}
+    for split, rate in (("paper", 0.0), ("follow", 0.2)):
+        gains = dataclasses.replace(g, dsc=dataclasses.replace(g.dsc, step1_split=split,
+                                                               common_mode_rate=rate))
+        runs[split] = twin.simulate(p, "afodst", gains=gains, faults=dead, duration_s=16.0,
+                                    profile=base.profile_obj(p), events=base.events).metrics()
+    assert runs["paper"]["max_ratio"] > 0.10
+    assert runs["follow"]["max_ratio"] < 0.01 and runs["follow"]["slack_s"] == 0.0
