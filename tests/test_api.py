@@ -235,3 +235,21 @@ def test_scenario_round_trip_and_run(lab):
     with pytest.raises(BadInput, match=r"faults\[0\]\.kind"):
         twin.Scenario.from_dict({"faults": [{"actuator": "left", "kind": "x", "start": 0.0,
                                              "stop": 1.0, "magnitude": 0.1}]})
+
+
+def test_the_sample_gate_of_a_fault_window_agrees_with_the_schedule():
+    """runner.covers_a_sample (the check that refuses a window holding no sample) and the
+    schedule the loop builds (times k * period) agree on every window, also at the edges."""
+    from twin.plant.faults import FaultSchedule
+    from twin.sim.runner import covers_a_sample
+    rng = np.random.default_rng(3)
+    period, n = 1e-3, 50
+    times = np.arange(n) * period
+    edges = times[rng.integers(0, n, 300)]
+    starts = np.concatenate([rng.uniform(0, n * period, 700), edges,
+                             np.nextafter(edges[edges > 0], -1.0), np.nextafter(edges, 1.0)])
+    for start in starts:
+        for width in (1e-5, 4e-4, 1e-3, 2.5e-3):
+            f = twin.Fault("left", "stuck", 0.0, float(start), float(start + width))
+            active = FaultSchedule.build([f], times).stuck[:, 0].any()
+            assert covers_a_sample(f, period, n * period) == active, (start, width)
