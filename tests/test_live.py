@@ -107,8 +107,11 @@ class RerunServer:
             time.sleep(0.2)
 
     def stop(self) -> None:
+        # SIGTERM, not SIGINT: in the full suite SIGINT did not stop the server (every
+        # teardown took the whole 10 s wait, then the kill; measured with --durations), SIGTERM
+        # stops it at once. The tests have read the saved file before this.
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.proc.send_signal(signal.SIGTERM)
             try:
                 self.proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
