@@ -245,11 +245,6 @@ def build(name_or_path: str, model: DesignModel, gains: Any = None) -> Any:
     return obj
 
 
-def gains_dict(gains: Any) -> dict[str, Any] | None:
-    """A gains dataclass as a plain dict (None stays None)."""
-    return dataclasses.asdict(gains) if dataclasses.is_dataclass(gains) else gains
-
-
 def identity_dict(gains: Any) -> Any:
     """A gains dataclass as the plain dict that is stored and fingerprinted: its
     ``dataclasses.asdict`` without the opt-in fields (``metadata={"opt_in": True}``, nested

@@ -251,8 +251,6 @@ class OdeModel:
         self.vertical_elements = slice(0, nv)
         self.catenary_elements = slice(nv, nv + ncat)
         self.first_catenary_element = [nv, nv + ncat // 2]
-        self.element_side = np.array([0] * (nv // 2) + [1] * (nv // 2) +
-                                     [0] * (ncat // 2) + [1] * (ncat // 2) + [0, 1])
         k_cat = [rope.stiffness(p, l_cat, i) for i in (0, 1)]
         c_cat = [rope.damping(p, l_cat, i) for i in (0, 1)]
         self.k_fixed = np.array([0.0] * nv + [k_cat[0]] * (ncat // 2) +
@@ -269,7 +267,6 @@ class OdeModel:
             stops = [sign * t0.vector({f"{side}_carriage_slide": 1.0})
                      for side in SIDES for sign in (1.0, -1.0)]
             self.elements = np.vstack([self.elements, *stops])
-            self.element_side = np.concatenate([self.element_side, [0, 0, 1, 1]])
             self.k_fixed = np.concatenate([self.k_fixed, [p.end_stop_stiffness_n_m] * 4])
             self.c_fixed = np.concatenate([self.c_fixed, np.zeros(4)])
         self.default_mode = np.arange(len(self.elements)) < self.rope_elements
