@@ -91,7 +91,7 @@ class AfodstControl:
         self._eta_num = [0.0, 0.0]
         self._eta_den = [0.0, 0.0]
         self._u_prev: list[float] | None = None
-        self._cannot_track = False      # the latch of the opt-in step-1 variants' gate
+        self._cannot_track = False      # the latch of the opt-in step-1 variant's gate
 
     def _compensation_weights(self, current: np.ndarray) -> tuple[float, float]:
         """The weight of -f_hat per EMA. The paper adds -f_hat to each EMA's current. For an
@@ -162,7 +162,7 @@ class AfodstControl:
         self.mu = mu = allocation(indicator, self.g.indicator_ref)
         t1, t2 = y.tension_n.tolist()
         d_f = t1 - t2
-        if dsc.g.step1_split == "paper":
+        if not dsc.follow:
             dsc.virtual_speeds(d_f, y.carriage_velocity_m_s, mu)
         else:                     # the opt-in step-1 variant (dsc.py); gate: last sample's eta_hat
             e1, e2 = self.eta_hat

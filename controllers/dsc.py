@@ -98,6 +98,7 @@ class DynamicSurface:
         ts = model.sample_period_s
         self.filter_a = 1.0 - math.exp(-ts / g.filter_time_s)
         # per-sample constants, unpacked once (see virtual_speeds and currents)
+        self.follow = g.step1_split == "follow"     # the opt-in step-1 split, decided once
         self._k1 = (g.f_ref_n, self.alpha1, g.sigma1, g.eta1, g.boundary, ts * g.varpi1,
                     g.rho1, self.z)
         w = g.barrier_rad_s
@@ -145,9 +146,9 @@ class DynamicSurface:
                      p3 + k * (e1 * r3 - rho * p3), p4 + k * (e1 * r4 - rho * p4),
                      p5 + k * (e1 * r5 - rho * p5)]
         self.e1, self.x = e1, x
-        if self.g.step1_split == "paper":
+        if not self.follow:                                 # the paper's eq. 35
             self.z3d = [mu * x / z, (mu - 1.0) * x / z]
-        else:                                               # "follow"
+        else:
             h = 0.0 if health < 0.0 else health
             h = 1.0 if 1.0 < h else h
             cm = 0.0
