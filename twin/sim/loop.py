@@ -117,10 +117,11 @@ class SampledLoop:
         self.raw = np.zeros((n, 7, 2))        # Measurements rows, as the controller saw them
         self.q = np.zeros((n, 3))
         self.u = rec.current_cmd_a
-        # Current commands, positions and smallest element forces are appended per sample as
-        # the Python values they already are and copied into the arrays every ROW_FLUSH
-        # samples and by finish(): a numpy row write from a tuple cost ~2 us a sample (more
-        # inside the callback, after mj_step).
+        # Measurements, current commands, positions and smallest element forces are appended
+        # per sample as Python values (``tolist`` of the measurement rows) and copied into the
+        # arrays every ROW_FLUSH samples and by finish(): a numpy row write cost ~2 us a
+        # sample warm and ~8 us inside the callback, after mj_step.
+        self.raw_rows: list[list] = []
         self.u_rows: list[tuple] = []
         self.q_rows: list[tuple] = []
         self.min_rows: list[float] = []
@@ -177,12 +178,12 @@ class SampledLoop:
         except (TypeError, ValueError):
             ok = False
         if ok:
-            plant.set_currents(u)
+            plant.set_currents((a, b))
         else:
             plant.set_currents(self.limited(k, u))       # refuses all but two finite numbers
             a, b = np.asarray(u, dtype=float).tolist()
-        self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
-            [getattr(y, f.name) for f in dataclasses.fields(y)])
+        self.raw_rows.append(plant.measurement_rows.tolist() if y is plant.meas else
+                             [getattr(y, f.name).tolist() for f in dataclasses.fields(y)])
         self.u_rows.append((a, b))           # as returned, before the clip
         self.q_rows.append(plant.positions())
         self.min_rows.append(f_min)
@@ -199,9 +200,11 @@ class SampledLoop:
         """Copy the appended current-command, position and force rows into their arrays."""
         a, n = self.rows_done, self.rows_done + len(self.q_rows)
         if n > a:
+            self.raw[a:n] = self.raw_rows
             self.u[a:n] = self.u_rows
             self.q[a:n] = self.q_rows
             self.min_force[a:n] = self.min_rows
+            self.raw_rows.clear()
             self.u_rows.clear()
             self.q_rows.clear()
             self.min_rows.clear()
