@@ -73,6 +73,15 @@ def test_a_scenario_name_too_long_for_the_system_exits_2(tmp_path, capsys, name)
     assert len(err.splitlines()) == 1 and err.startswith("hoist-twin run: --scenario: ")
 
 
+@pytest.mark.parametrize("flag, name", [("--json", "nodir/x.json"), ("--trace", "."),
+                                        ("--record", "nodir/x.rrd")])
+def test_an_unwritable_output_is_named_once(tmp_path, capsys, monkeypatch, flag, name):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--duration", "0.01", flag, name]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.count(flag) == 1, err   # was said twice
+
+
 def test_bad_flag_exits_2_in_one_line(capsys):
     with pytest.raises(SystemExit) as e:
         main(["run", "--duration", "soon"])

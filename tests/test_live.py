@@ -283,6 +283,31 @@ def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
     assert not viewer.listening("127.0.0.1", port)         # the server went with it
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux parent-death signal")
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
+def test_serve_web_server_goes_with_a_killed_run(tmp_path, how):
+    """SIGTERM (timeout, systemd, docker stop) and SIGKILL run no cleanup in the twin: the
+    kernel ends its web server (a child) with it instead of leaving it on its ports."""
+    port, web = _free_port(), _free_port()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "XDG_CONFIG_HOME": str(tmp_path),
+           "XDG_DATA_HOME": str(tmp_path)}
+    proc = subprocess.Popen([sys.executable, "-m", "twin", "run", "--controller", "none",
+                             "--duration", "0.3", "--serve-web", "--port", str(port),
+                             "--web-port", str(web)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, env=env)
+    deadline = time.monotonic() + 60
+    while not viewer.listening("127.0.0.1", port):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.2)
+    proc.send_signal(how)
+    proc.wait(timeout=30)
+    assert proc.returncode == -how
+    deadline = time.monotonic() + 10
+    while viewer.listening("127.0.0.1", port) or viewer.listening("127.0.0.1", web):
+        assert time.monotonic() < deadline, "the rerun server outlived the killed run"
+        time.sleep(0.2)
+
+
 def test_spawn_streams_to_a_viewer_already_listening(server, capsys):
     assert main(["run", "--controller", "none", "--duration", "0.3", "--spawn", "--port",
                  str(server.port)]) == 0

@@ -56,6 +56,8 @@ def _path_errors(path: str | os.PathLike, flag: str) -> Iterator[None]:
         raise BadInput(flag, f"{str(path)!r} contains a NUL byte")
     try:
         yield
+    except BadInput:                       # already names the flag (a ValueError too)
+        raise
     except OSError as e:
         raise BadInput(flag, f"cannot write {str(path)!r}: {e.strerror or e}") from None
     except ValueError as e:                # embedded null byte

@@ -11,7 +11,7 @@ The flags follow rerun's own ``rr.script_add_args`` and the ``rerun`` CLI where 
   (default ``rerun+http://127.0.0.1:9876/proxy``, what a plain ``rerun`` listens on);
 * ``serve-web``: a web viewer and gRPC server started as ``rerun --serve-web --bind 127.0.0.1``
   (rerun's ``rr.serve_web_viewer`` binds every interface), kept serving after the run until
-  Ctrl-C;
+  Ctrl-C, and ended with this process however it ends (on Linux: also SIGTERM or SIGKILL);
 * ``stdout``: the .rrd stream on standard output, for ``hoist-twin run --stdout | rerun -``.
 
 Servers listen on 127.0.0.1 unless ``bind`` says otherwise. Unlike rerun's scripts, nothing
@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 import importlib.util
 import ipaddress
 import os
@@ -31,12 +32,14 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import quote, urlsplit
 
 from twin.errors import BadInput
+from twin.pool import PR_SET_PDEATHSIG
 
 DEFAULT_PORT = 9876          # rerun's default gRPC port (viewer and server)
 DEFAULT_WEB_PORT = 9090      # rerun's default web viewer port
@@ -186,6 +189,24 @@ def rerun_executable() -> list[str]:
     raise LiveViewError("the rerun program was not found (pip install rerun-sdk)")
 
 
+def _can_tie_to_parent() -> bool:
+    """Linux's parent-death signal is tied to the thread that forks: asked for only from the
+    main thread (a worker thread may end before the server should)."""
+    return sys.platform.startswith("linux") and \
+        threading.current_thread() is threading.main_thread()
+
+
+def _dies_with_parent(parent: int):
+    """``preexec_fn`` of the web server: the kernel sends it SIGTERM when this process dies
+    (also by SIGTERM or SIGKILL, which run no ``finally``), as ``twin.pool`` does for workers."""
+    def tie() -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        if os.getppid() != parent:          # it died before the prctl
+            os._exit(1)
+    return tie
+
+
 class Server:
     """The viewer (``spawn``) or web viewer and gRPC server (``serve-web``) process a live
     target needs, started by :meth:`start`; ``connect`` and ``stdout`` need none.
@@ -226,9 +247,12 @@ class Server:
         self._log = tempfile.NamedTemporaryFile("w+b", prefix="hoist-twin-rerun-",
                                                 suffix=".log")
         env = {**os.environ, "RERUN_APP_ONLY": "true"}   # as rr.spawn: no analytics prompt
+        child = t.kind == "serve-web"       # ours: it goes when we do, even on SIGTERM/SIGKILL
         self.process = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._log,
                                         stderr=subprocess.STDOUT, env=env,
-                                        start_new_session=t.kind == "spawn")
+                                        start_new_session=t.kind == "spawn",
+                                        preexec_fn=_dies_with_parent(os.getpid())
+                                        if child and _can_tie_to_parent() else None)
         deadline = time.monotonic() + START_TIMEOUT_S
         while not listening(host, t.port, 0.2):
             if self.process.poll() is not None or time.monotonic() > deadline:
