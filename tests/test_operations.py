@@ -332,6 +332,21 @@ def test_scenario_operations_round_trip_and_run(tmp_path):
     assert 0.02 < r.skip_position_m[-1] < 0.05
 
 
+def test_a_saved_scenario_with_a_csv_profile_loads_from_elsewhere(tmp_path, monkeypatch):
+    """A scenario loaded by a relative path and saved in another folder still finds its
+    csv (it was written relative to the working directory: 'sc/sc/log.csv')."""
+    (tmp_path / "sc").mkdir()
+    (tmp_path / "other").mkdir()
+    (tmp_path / "sc" / "log.csv").write_text("time_s,position_m\n0.1,0\n0.6,0.02\n")
+    (tmp_path / "sc" / "s.toml").write_text('preset = "lab"\nduration = 1.0\n'
+                                            '[profile]\nkind = "table"\ncsv = "log.csv"\n')
+    monkeypatch.chdir(tmp_path)
+    sc = Scenario.load("sc/s.toml")
+    for copy in ("sc/copy.toml", "other/copy.toml"):
+        (tmp_path / copy).write_text(sc.to_toml())
+        assert Scenario.load(copy).profile_obj() == sc.profile_obj()
+
+
 @pytest.mark.parametrize("kw, field", [
     ({"time_s": 5, "position_m": 5}, "profile.time_s"),              # TypeError: no len()
     ({"time_s": None, "position_m": None}, "profile.time_s"),

@@ -254,7 +254,7 @@ def _parse_profile(raw: Any, base: Path | None) -> dict[str, Any]:
     if "csv" in out:
         path = Path(_typed(out, "csv", str, "profile."))
         if not path.is_absolute() and base is not None:
-            path = base / path
+            path = (base / path).absolute()   # what to_toml writes loads from anywhere
         out["csv"] = str(path)
     return out
 
