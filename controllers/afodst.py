@@ -20,10 +20,11 @@ COMPENSATION_RULES = ("efficiency", "share", "full")
 # first value (it cannot track: a dead EMA reads 0-0.06 within 0.5 s on the deep shaft) until
 # it is back above the second (recovered), h = 1 otherwise. A weakened EMA keeps h = 1 (60 %
 # loss: 0.42 on the deep shaft, 0.25-0.33 on the lab; the lab's dead EMA of condition 4 reads
-# 0.17-0.33, the estimate's floor band^2/b1 at its small currents: docs/deep_shaft.md). A latch because a dead EMA's estimate wanders up to
-# ~0.2 and h must be exactly 0 while it is back-driven: at h = 0.015 (a continuous gate) the
-# healthy carriage still ran the opposite way at 0.6 times the dead one's speed. With the "share" or
-# "full" compensation, or without the calibrated dead band, eta_hat stays 1 and so does h.
+# 0.17-0.33, the estimate's floor band^2/b1 at its small currents: docs/deep_shaft.md). A
+# latch because a dead EMA's estimate wanders up to ~0.2 and h must be exactly 0 while it is
+# back-driven: at h = 0.015 (a continuous gate) the healthy carriage still ran the opposite
+# way at 0.6 times the dead one's speed. With the "share" or "full" compensation, or without
+# the calibrated dead band, eta_hat stays 1 and so does h.
 STEP1_GATE_EFFICIENCY = (0.1, 0.5)
 
 

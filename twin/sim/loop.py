@@ -31,7 +31,7 @@ from twin.plant.profile import DrumSchedule, Event, Profile
 from twin.sim.rollout import FRAME_EVERY, Rollout
 
 BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
-ROW_FLUSH = 4096             # samples of appended rows between copies into the record
+ROW_FLUSH = 256              # samples of appended rows between copies into the record
 
 
 def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -120,7 +120,9 @@ class SampledLoop:
         # Measurements, current commands, positions and smallest element forces are appended
         # per sample as Python values (``tolist`` of the measurement rows) and copied into the
         # arrays every ROW_FLUSH samples and by finish(): a numpy row write cost ~2 us a
-        # sample warm and ~8 us inside the callback, after mj_step.
+        # sample warm and ~8 us inside the callback, after mj_step. The lists hold ~1.2 kB a
+        # sample (Python floats), so they are flushed often enough to stay a small fixed
+        # amount (~0.3 MB) beside the record, which runner.run_bytes estimates per sample.
         self.raw_rows: list[list] = []
         self.u_rows: list[tuple] = []
         self.q_rows: list[tuple] = []
@@ -332,7 +334,9 @@ def run_loop(loop: SampledLoop, on_chunk: ChunkHook | None = None,
                 on_chunk(loop.finish(), k0, loop.k)
     except BaseException as e:
         rec = loop.finish(strict=False)
-        if isinstance(e, SimulationFailed):
+        try:                 # also a user's own exception from on_chunk (an early stop), Ctrl-C
             e.rollout = rec
+        except AttributeError:               # an exception type without attributes
+            pass
         raise
     return loop.finish()
