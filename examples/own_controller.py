@@ -33,14 +33,15 @@ class PiBalance:
         return hold + self.kv * (np.array([-v, v]) - y.motor_speed_rad_s)
 
 
-ap = argparse.ArgumentParser()
-ap.add_argument("--duration", type=float, default=6.0)
-ap.add_argument("--out", default="own_controller.rrd")
-args = ap.parse_args()
+if __name__ == "__main__":      # importable: --controller own_controller:PiBalance
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--duration", type=float, default=6.0)
+    ap.add_argument("--out", default="own_controller.rrd")
+    args = ap.parse_args()
 
-p = twin.preset("lab")
-fault = twin.Fault("right", "efficiency", 0.5, args.duration / 4, args.duration * 3 / 4)
-r = twin.simulate(p, PiBalance(twin.design_model(p)), faults=[fault],
-                  duration_s=args.duration)
-twin.record(r, args.out)
-print(r.metrics())
+    p = twin.preset("lab")
+    fault = twin.Fault("right", "efficiency", 0.5, args.duration / 4, args.duration * 3 / 4)
+    r = twin.simulate(p, PiBalance(twin.design_model(p)), faults=[fault],
+                      duration_s=args.duration)
+    twin.record(r, args.out)
+    print(r.metrics())

@@ -146,7 +146,7 @@ def _stepped(p, currents):
     (lambda p: twin.Scenario(plant_overrides=[1]).simulate(), "plant_overrides"),
     (lambda p: twin.Scenario(duration=-1.0).simulate(), "duration"),
     (lambda p: twin.Scenario.from_toml(b"duration = 1.0"), "scenario"),
-    (lambda p: twin.Scenario.load(5), "--scenario"),
+    (lambda p: twin.Scenario.load(5), "path"),
     (lambda p: twin.simulate(p, "pid", duration_s=0.01, meta=5), "meta"),
     (lambda p: twin.Simulation(p, "pid", duration_s=0.01, meta=[1]), "meta"),
     (lambda p: twin.design_model(None), "params"),
@@ -157,6 +157,12 @@ def _stepped(p, currents):
     (lambda p: twin.simulate(p, "pid", faults=[Fault("right", "stuck", 0.0, 0.0105, 0.0106)],
                              duration_s=0.02), "faults[0].stop"),      # acts on no sample
     (lambda p: twin.Simulation(p, "pid", duration_s=0.01, events=None), "events"),
+    # events are checked on construction, as faults are (were: only at simulate)
+    (lambda p: twin.Estop(time=1.0, decel_m_s2=-1.0), "estop.decel_m_s2"),
+    (lambda p: twin.Estop(time=-1.0, decel_m_s2=1.0), "estop.time"),
+    (lambda p: twin.LoadChange(start=2.0, stop=1.0, mass_kg=1.0), "load.stop"),
+    (lambda p: twin.Scenario.from_toml('[[events]]\nkind = "estop"\ntime = 1.0\n'
+                                       'decel_m_s2 = -1.0\n'), "events[0].decel_m_s2"),
 ])
 def test_the_api_refuses_what_the_cli_refuses(lab, call, field):
     if field is None:
@@ -208,6 +214,25 @@ def test_a_user_controller_by_import_path_runs_everywhere(lab, user_module, caps
         assert err.startswith("hoist-twin run: --controller:") and len(err.splitlines()) == 1
 
 
+def test_a_user_controller_gets_its_gains_file_as_json(lab, user_module, tmp_path, capsys):
+    """``--gains FILE`` (or a path as ``gains``) for your own class: the file's JSON, read
+    before the run (the path string itself used to reach the constructor, unchecked)."""
+    f = tmp_path / "mine.json"
+    f.write_text('{"scale": 0.25}')
+    assert twin.make_controller(f"{user_module}:Hold", lab, gains=str(f)).scale == 0.25
+    assert twin.make_controller(f"{user_module}:Hold", lab, gains=f).scale == 0.25
+    from twin.io.cli import main
+    assert main(["run", "--controller", f"{user_module}:Hold", "--gains", str(f),
+                 "--duration", "0.05"]) == 0
+    capsys.readouterr()
+    (tmp_path / "bad.json").write_text("{scale: 1")
+    for bad in (tmp_path / "missing.json", tmp_path / "bad.json"):
+        assert main(["run", "--controller", f"{user_module}:Hold", "--gains", str(bad),
+                     "--duration", "0.05"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("hoist-twin run: --gains:") and len(err.splitlines()) == 1
+
+
 def test_the_registry_is_the_one_list_of_controllers():
     from twin.io.cli import build_parser
     from twin.studies import campaign, table2
@@ -253,3 +278,19 @@ def test_the_sample_gate_of_a_fault_window_agrees_with_the_schedule():
             f = twin.Fault("left", "stuck", 0.0, float(start), float(start + width))
             active = FaultSchedule.build([f], times).stuck[:, 0].any()
             assert covers_a_sample(f, period, n * period) == active, (start, width)
+
+
+def test_an_early_stop_from_on_chunk_carries_the_record(lab):
+    class Enough(Exception):
+        pass
+
+    def stop_at_half_a_second(rollout, k0, k1):
+        if k1 >= 500:
+            raise Enough
+
+    with pytest.raises(Enough) as e:
+        twin.simulate(lab, "pid", duration_s=2.0, on_chunk=stop_at_half_a_second, chunk_s=0.1)
+    r = e.value.rollout
+    assert r.samples_done == 500
+    np.testing.assert_array_equal(r.tension_n[:500], twin.simulate(lab, "pid", duration_s=0.5)
+                                  .tension_n)

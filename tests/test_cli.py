@@ -158,3 +158,28 @@ def test_modes_json(tmp_path):
     m = json.loads(out.read_text())
     f = m["frequencies_hz"]
     assert m["segments"] == 4 and f == sorted(f) and f[0] > 0
+
+
+def test_validate_help_names_every_case(capsys):
+    from twin.studies.validate import CASES
+    with pytest.raises(SystemExit):
+        main(["validate", "--help"])
+    assert f"{CASES[0]}-{CASES[-1]}" in " ".join(capsys.readouterr().out.split())
+
+
+def test_run_says_what_it_injects(capsys):
+    """A scenario's own faults are named, not 'condition None' (or a flag's condition
+    alone while the scenario's faults still act)."""
+    assert main(["run", "--scenario", "lab_condition4_stuck", "--duration", "4", "-q"]) == 0
+    assert capsys.readouterr().out.splitlines()[0].startswith("lab / afodst / 1 fault:")
+
+
+def test_a_built_in_scenario_named_as_a_file_gets_its_name(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)          # outside the source tree, as from a wheel
+    assert main(["run", "--scenario", "scenarios/deep_shaft_cycle.toml"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'deep_shaft_cycle'" in err
+    import twin
+    with pytest.raises(twin.BadInput) as e:
+        twin.Scenario.load("nope/lab_condition4_stuck.toml")
+    assert e.value.field == "path" and "'lab_condition4_stuck'" in str(e.value)

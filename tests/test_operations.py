@@ -191,8 +191,8 @@ def test_loading_settles_at_the_heavier_equilibrium(lab):
 
 
 def test_events_are_validated(lab):
-    with pytest.raises(BadInput, match=r"events\[0\].decel_m_s2"):
-        run(lab, NoControl(), [], 1.0, events=[Estop(0.5, -1.0)])
+    with pytest.raises(BadInput, match=r"estop.decel_m_s2"):      # on construction
+        Estop(0.5, -1.0)
     with pytest.raises(BadInput, match=r"events\[1\].mass_kg"):
         run(lab, NoControl(), [], 2.0, events=[LoadChange(0.1, 0.2, -1.0),
                                                 LoadChange(0.3, 0.4, -3.0)])

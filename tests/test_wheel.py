@@ -61,10 +61,12 @@ def test_package_data_ships(installed):
             "print(json.dumps([store.stored_controllers(), "
             "sorted(builtin_scenarios())] + [sorted(p.name for p in "
             "shipped.folder(d).iterdir()) for d in ('models', 'scenarios')] + "
-            "[str(shipped.folder('models'))]))")
+            "[str(shipped.folder('models'))] + "
+            "[len(list(shipped.folder('scenarios').glob('*.toml')))]))")  # a Path: glob
     out = subprocess.run([str(venv / "bin" / "python"), "-c", code], cwd=work, env=env,
                          capture_output=True, text=True, check=True)
-    gains, scenarios, models, scenario_files, where = json.loads(out.stdout)
+    gains, scenarios, models, scenario_files, where, globbed = json.loads(out.stdout)
+    assert globbed == len(scenarios)
     assert str(venv) in where                    # the installed package data, not the tree
     assert gains == ["afodst", "afsmc", "pid"]
     assert scenarios == sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))

@@ -56,6 +56,8 @@ def simulate(params: PlantParams, controller: Controller | str, *,
     events. ``on_chunk(rollout, k0, k1)``, if given, is called every ``chunk_s`` simulated
     seconds with the record filled up to sample ``k1`` (e.g. a ``twin.io.live.LiveView``,
     which streams the run to a rerun viewer as it goes); the results are the same without it.
+    An exception raised by ``on_chunk`` (an early stop) propagates unchanged, carrying the
+    record so far as ``.rollout``.
     Raises ``BadInput`` for invalid input (checked before anything runs: types, ranges, the
     physics step, step count and memory the run needs) and ``SimulationFailed`` if the run
     fails while running (``SimulationDiverged``: it blew up; ``ControllerFailed``: the

@@ -16,8 +16,9 @@ from pathlib import Path
 FOLDERS = ("models", "scenarios")
 
 
-def folder(name: str) -> Traversable:
-    """The shipped folder ``name`` (one of :data:`FOLDERS`).
+def folder(name: str) -> Path | Traversable:
+    """The shipped folder ``name`` (one of :data:`FOLDERS`): a ``pathlib.Path`` from a source
+    tree or an installed wheel (a ``Traversable`` only from a loader without files, e.g. a zip).
 
     >>> sorted(p.name for p in folder("scenarios").iterdir())[:1]
     ['deep_shaft_cycle.toml']
@@ -30,4 +31,10 @@ def folder(name: str) -> Traversable:
     tree = Path(__file__).resolve().parent.parent
     if (tree / "pyproject.toml").is_file() and (tree / name).is_dir():
         return tree / name
-    return resources.files(f"twin.{name}")          # installed: the data-only package
+    # Installed: the data-only package's folder inside twin/. importlib.resources gives a
+    # MultiplexedPath for it (no __init__.py: a namespace package), which is not a Path
+    # (no glob; pathlib.Path() of it is a TypeError), so the folder itself where it exists.
+    installed = Path(__file__).resolve().parent / name
+    if installed.is_dir():
+        return installed
+    return resources.files(f"twin.{name}")

@@ -12,6 +12,7 @@ from twin.errors import BadInput
 from twin.gains.scaling import force_scale, plant_scale, scaled
 from twin.gains.store import (
     gains_from_file,
+    read_json_file,
     stored_design,
     stored_gains,
     stored_indicator,
@@ -61,8 +62,11 @@ def resolve_gains(name: str, p: PlantParams, gains: Any = None,
                   field: str = "gains") -> Any | None:
     """Gains for ``name`` on ``p``: ``None`` -> :func:`default_gains`; a path -> that gains
     file's entry (used as given, not scaled); a dict -> the gain set built from it; a gains
-    object -> itself. For a controller given by import path, ``gains`` is passed through."""
+    object -> itself. For a controller given by import path, ``gains`` is passed through,
+    except a path: that file's JSON (BadInput naming ``field`` if it is unreadable)."""
     if registry.is_import_path(name):
+        if isinstance(gains, str | os.PathLike):
+            return read_json_file(gains, field)
         return gains
     spec = registry.get(name)
     if gains is None:

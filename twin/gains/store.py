@@ -92,8 +92,8 @@ def stored_indicator(preset: str) -> tuple[float, float] | None:
     return float(entry["indicator_deadband"]), float(entry["indicator_ref"])
 
 
-def read_gains_file(path: str | os.PathLike, field: str = "--gains") -> dict[str, Any]:
-    """A gains file's content; BadInput naming ``field`` if it is unreadable or malformed."""
+def read_json_file(path: str | os.PathLike, field: str = "--gains") -> Any:
+    """A JSON file's content; BadInput naming ``field`` if it is unreadable or not JSON."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as e:
@@ -104,6 +104,12 @@ def read_gains_file(path: str | os.PathLike, field: str = "--gains") -> dict[str
         data = json.loads(text)
     except json.JSONDecodeError as e:
         raise BadInput(field, f"{path} is not valid JSON: {e}") from None
+    return data
+
+
+def read_gains_file(path: str | os.PathLike, field: str = "--gains") -> dict[str, Any]:
+    """A gains file's content; BadInput naming ``field`` if it is unreadable or malformed."""
+    data = read_json_file(path, field)
     if not isinstance(data, dict) or not isinstance(data.get("controllers", {}), dict):
         raise BadInput(field, f"{path} is not a gains file (expected an object with "
                               "'controllers')")

@@ -112,7 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--plot", metavar="OUT.png",
                      help="figure of the run: tensions, dF/F_avg with the +/-10 %% band, "
                           "currents, fault windows (.png, .pdf or .svg)")
-    run.add_argument("--gains", metavar="FILE.json", help="controller gains (tune --output)")
+    run.add_argument("--gains", metavar="FILE.json",
+                     help="controller gains (tune --output); for your own --controller, any "
+                          "JSON, passed to its constructor")
     viewer.add_flags(run, save_metavar="OUT.rrd",
                      save_help="rerun recording of the whole run, written when it is done "
                                "(open with `rerun OUT.rrd`)")
@@ -139,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--preset", choices=("lab", "deep-shaft"),
                     help="parameter preset (default lab)")
     va.add_argument("--cases", metavar="LIST",
-                    help="comma-separated case letters to run (default: all, a-f)")
+                    help="comma-separated case letters to run (default: all, a-j)")
     _json_flag(va, "cases (CONTRACT: name, quantity, nrmse, tolerance, passed)")
     _quiet_flag(va)
     mo = sub.add_parser("modes", help="natural frequencies (drum held, brakes on)",
@@ -283,6 +285,14 @@ def _run_fields(args: argparse.Namespace) -> RunFields:
                      controller=name("controller", "controller"), faults="faults")
 
 
+def _faults_label(condition: int | None, n_faults: int) -> str:
+    """'condition 4', '2 faults', 'condition 2 + 1 fault': what the run injects."""
+    faults = f"{n_faults} fault{'s' if n_faults != 1 else ''}"
+    if condition is None:
+        return faults
+    return f"condition {condition}" + (f" + {faults}" if n_faults else "")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from twin.api import simulate
 
@@ -337,7 +347,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         outputs.write_json(summary, args.json)
     human = sys.stderr if "-" in (args.json, args.trace) or args.stdout else sys.stdout
     m = summary["metrics"]
-    print(f"{sc.preset} / {sc.controller} / condition {condition}: "
+    print(f"{sc.preset} / {sc.controller} / {_faults_label(condition, len(sc.faults))}: "
           f"{summary['samples']} samples, dt {_dt(r.meta.get('timestep_s'))}", file=human)
     print(f"  static tensions  {summary['static_tension_n'][0]:.4f} N, "
           f"{summary['static_tension_n'][1]:.4f} N", file=human)

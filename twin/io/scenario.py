@@ -80,8 +80,8 @@ class Scenario:
 
     @classmethod
     def load(cls, path: str | Path) -> Scenario:
-        """Read, parse and validate a scenario file."""
-        sc = load(path)
+        """Read, parse and validate a scenario file (or a built-in scenario by name)."""
+        sc = load(path, field="path")
         sc.validate()
         return sc
 
@@ -290,7 +290,11 @@ def _parse_events(raw: Any) -> tuple[Event, ...]:
             raise BadInput(f"{where}{missing[0]}", "is required")
         v = {k: float(_typed(entry, k, (int, float), where)) for k in allowed - {"kind"}
              if k in entry}
-        e: Event = Estop(**v) if kind == "estop" else LoadChange(**v)
+        try:
+            e: Event = Estop(**v) if kind == "estop" else LoadChange(**v)
+        except BadInput as err:        # name the entry, not a generic event
+            raise BadInput(f"events[{i}]" + err.field.removeprefix(kind),
+                           str(err).split(": ", 1)[1]) from None
         e.check(f"events[{i}]")
         out.append(e)
     return tuple(out)
@@ -400,41 +404,48 @@ def builtin_scenarios() -> dict[str, Path]:
             if str(f).endswith(".toml")}
 
 
-def resolve_path(path: str | Path) -> Path:
-    """A scenario file, or the name of a built-in one (``deep_shaft_cycle``)."""
+def resolve_path(path: str | Path, field: str = "--scenario") -> Path:
+    """A scenario file, or the name of a built-in one (``deep_shaft_cycle``). A file that
+    does not exist but is named like a built-in one (``scenarios/deep_shaft_cycle.toml``
+    outside the source tree) is refused with the built-in's name, not taken in its place."""
     p = Path(path)
     try:
         exists = p.exists()
     except (OSError, ValueError):         # a name too long, a NUL byte: load() says so
         exists = False
-    if not exists and p.suffix == "" and p.name == str(path):
-        builtin = builtin_scenarios()
+    if exists:
+        return p
+    builtin = builtin_scenarios()
+    if p.suffix == "" and p.name == str(path):
         if str(path) in builtin:
             return builtin[str(path)]
-        raise BadInput("--scenario", f"no file {str(path)!r} and no built-in scenario of that "
-                                     f"name (built-in: {', '.join(sorted(builtin))})")
+        raise BadInput(field, f"no file {str(path)!r} and no built-in scenario of that "
+                              f"name (built-in: {', '.join(sorted(builtin))})")
+    if p.suffix == ".toml" and p.stem in builtin:
+        raise BadInput(field, f"no file {str(path)!r}; the built-in scenario of that name is "
+                              f"{p.stem!r} (give the name without folder and .toml)")
     return p
 
 
-def load(path: str | Path | None) -> Scenario:
+def load(path: str | Path | None, field: str = "--scenario") -> Scenario:
     """Read and parse a scenario file, or a built-in scenario by name (validated later, once
-    CLI flags are merged)."""
+    CLI flags are merged); BadInput names ``field``."""
     if path is None:
         return Scenario()
     if not isinstance(path, str | os.PathLike):
-        raise BadInput("--scenario", f"must be a file name or a built-in scenario's name (got "
-                                     f"{type(path).__name__})")
-    path = resolve_path(path)
+        raise BadInput(field, f"must be a file name or a built-in scenario's name (got "
+                              f"{type(path).__name__})")
+    path = resolve_path(path, field)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as e:
-        raise BadInput("--scenario", f"cannot read {str(path)!r}: {e.strerror or e}") from None
+        raise BadInput(field, f"cannot read {str(path)!r}: {e.strerror or e}") from None
     except UnicodeDecodeError:
-        raise BadInput("--scenario", f"{path} is not a UTF-8 text (TOML) file") from None
+        raise BadInput(field, f"{path} is not a UTF-8 text (TOML) file") from None
     except ValueError as e:                # embedded null byte
-        raise BadInput("--scenario", f"cannot read {str(path)!r}: {e}") from None
+        raise BadInput(field, f"cannot read {str(path)!r}: {e}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise BadInput("--scenario", f"{path} is not valid TOML: {e}") from None
+        raise BadInput(field, f"{path} is not valid TOML: {e}") from None
     return parse(data, path.parent)

@@ -384,6 +384,9 @@ class Estop:
     delay_s: float = 0.0
     kind: str = field(default="estop", init=False)
 
+    def __post_init__(self) -> None:
+        self.check("estop")              # on its own; the run's duration at simulate()
+
     def check(self, key: str, duration: float | None = None) -> None:
         if not _number(self.time, f"{key}.time") >= 0:
             raise BadInput(f"{key}.time", f"must be >= 0 s (got {self.time!r})")
@@ -413,6 +416,9 @@ class LoadChange:
     stop: float
     mass_kg: float
     kind: str = field(default="load", init=False)
+
+    def __post_init__(self) -> None:
+        self.check("load")               # on its own; the run's duration at simulate()
 
     def check(self, key: str, duration: float | None = None) -> None:
         if not _number(self.start, f"{key}.start") >= 0:
