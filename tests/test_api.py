@@ -294,3 +294,20 @@ def test_an_early_stop_from_on_chunk_carries_the_record(lab):
     assert r.samples_done == 500
     np.testing.assert_array_equal(r.tension_n[:500], twin.simulate(lab, "pid", duration_s=0.5)
                                   .tension_n)
+
+
+def test_a_controller_failure_says_where_it_raised(lab):
+    class Boom:
+        def reset(self):
+            pass
+
+        def step(self, t, y):
+            if t >= 0.01:
+                raise ValueError("boom")
+            return (0.0, 0.0)
+
+    with pytest.raises(twin.ControllerFailed) as e:
+        twin.simulate(lab, Boom(), duration_s=0.05)
+    line = Boom.step.__code__.co_firstlineno + 2
+    assert str(e.value).endswith(f"step() raised ValueError: boom (at test_api.py:{line} in "
+                                 "step)"), str(e.value)

@@ -15,8 +15,10 @@ import dataclasses
 import gc
 import math
 import operator
+import os
 import threading
 import time
+import traceback
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -169,7 +171,8 @@ class SampledLoop:
                 raise
             except (Exception, SystemExit) as e:   # the user's code: a failure of the run
                 raise ControllerFailed(k * self.period, f"step() raised "
-                                                        f"{type(e).__name__}: {e}") from e
+                                                        f"{type(e).__name__}: {e}"
+                                                        f"{_where(e)}") from e
         # The drive takes two finite currents and clips them to +/- i_max. Checked here, so
         # that NaN or a value beyond MuJoCo's 1e10 "bad control" limit never reaches the
         # plant (MuJoCo would zero every control of the step and print a warning).
@@ -306,6 +309,16 @@ class SampledLoop:
         if complete:
             self.telemetry_unpacked = nrows
         return rec
+
+
+def _where(e: BaseException) -> str:
+    """' (at file.py:LINE in function)': where a controller's exception was raised, for the
+    one-line failure message (the traceback is the exception's __cause__)."""
+    frames = traceback.extract_tb(e.__traceback__)
+    if len(frames) < 2:                  # raised by the call itself (no frame of the step)
+        return ""
+    f = frames[-1]
+    return f" (at {os.path.basename(f.filename)}:{f.lineno} in {f.name})"
 
 
 ChunkHook = Callable[[Rollout, int, int], None]
