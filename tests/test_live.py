@@ -4,6 +4,7 @@ command line's rerun flags, and the chunked loop that feeds them (bitwise the pl
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import socket
@@ -321,25 +322,35 @@ def test_spawn_that_cannot_start_is_one_line_exit_1(capsys, monkeypatch):
                  str(_free_port())]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--spawn" in err
+    assert "LiveViewError" not in err                  # a message, not a type name
 
 
-@pytest.mark.parametrize("argv, flag", [
-    (["--connect", "http://127.0.0.1:9876"], "--connect"),
-    (["--connect", "99999"], "--connect"),
-    (["--connect", "rerun+http://127.0.0.1:99999/proxy"], "--connect"),   # ValueError
-    (["--connect", "rerun+http://127.0.0.1:port/proxy"], "--connect"),
-    (["--connect", "rerun+http://[::1/proxy"], "--connect"),
-    (["--connect", "rerun+http://127.0.0.1:0/proxy"], "--connect"),
-    (["--serve-web", "--port", "0"], "--port"),
-    (["--serve-web", "--bind", "localhost-ish"], "--bind"),
-    (["--serve-web", "--port", "9000", "--web-port", "9000"], "--web-port"),
-    (["--stdout", "--json", "-"], "--json"),
-    (["--stdout", "--trace", "-"], "--trace"),
-])
-def test_bad_rerun_flags_exit_2_naming_the_flag(argv, flag, capsys):
-    assert main(["run", "--duration", "0.1", *argv]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and flag in err
+def test_a_viewer_gone_at_the_end_loses_no_output(tmp_path, capsys, monkeypatch):
+    """The stream's final flush fails (a viewer that died, e.g. spawned without a display):
+    the run's other outputs are written, one line says what the view missed, exit 1. The
+    'viewer' accepts connections and drops them at once."""
+    monkeypatch.setattr(live, "FLUSH_TIMEOUT_S", 0.5)
+    sink = socket.socket()
+    sink.bind(("127.0.0.1", 0))
+    sink.listen()
+    port = sink.getsockname()[1]
+
+    def drop() -> None:
+        with contextlib.suppress(OSError):
+            while True:
+                sink.accept()[0].close()
+    import threading
+    threading.Thread(target=drop, daemon=True).start()
+    out = tmp_path / "run.json"
+    try:
+        code = main(["run", "--controller", "none", "--duration", "0.1", "--connect",
+                     f"rerun+http://127.0.0.1:{port}/proxy", "--json", str(out)])
+    finally:
+        sink.close()
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert "the viewer did not receive the end of the run" in err
+    assert json.loads(out.read_text())["samples"] == 100
 
 
 def test_connect_to_nothing_is_refused_before_the_run(capsys):

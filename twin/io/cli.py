@@ -363,7 +363,7 @@ def cmd_run(args: argparse.Namespace) -> int:
           file=human)
     if server is not None:
         server.wait_and_stop()
-    return 0
+    return 1 if view is not None and view.delivery_error else 0   # said by the view
 
 
 def _chain(*hooks: Any):
@@ -1029,7 +1029,7 @@ def main(argv: list[str] | None = None) -> int:
     except BadInput as e:
         print(f"hoist-twin {args.command}: {e}", file=sys.stderr)
         return 2
-    except (SimulationFailed, JobInterrupted) as e:
+    except (SimulationFailed, JobInterrupted, viewer.LiveViewError) as e:
         print(f"hoist-twin {args.command}: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -18,6 +18,7 @@ stdout).
 from __future__ import annotations
 
 import os
+import sys
 import time
 import uuid
 from collections.abc import Mapping, Sequence
@@ -124,6 +125,7 @@ class LiveView:
         self.k = 0                       # samples sent
         self.last_send = -float("inf")   # wall clock (monotonic) of the last send
         self.started = self.finished = False
+        self.delivery_error: str | None = None   # the final flush failed (see _finish)
 
     def __call__(self, r: Rollout, k0: int, k1: int) -> None:
         if not self.started:
@@ -194,7 +196,13 @@ class LiveView:
         with self._strict():
             recording._send_events(self.rec, run, [recording.end_event(run)])
             recording._log_about(self.rec, run, self.k_factor, self.note)
-        self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        try:
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as e:       # the viewer is gone (e.g. --spawn without a display):
+            # the run and its other outputs are not lost for it; the caller decides the exit
+            self.delivery_error = str(e)
+            print(f"hoist-twin: live view: the viewer did not receive the end of the run "
+                  f"({e})", file=sys.stderr)
         if self.close_stream:
             self.rec.disconnect()
 
