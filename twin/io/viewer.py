@@ -198,10 +198,13 @@ def _can_tie_to_parent() -> bool:
 
 def _dies_with_parent(parent: int):
     """``preexec_fn`` of the web server: the kernel sends it SIGTERM when this process dies
-    (also by SIGTERM or SIGKILL, which run no ``finally``), as ``twin.pool`` does for workers."""
+    (also by SIGTERM or SIGKILL, which run no ``finally``), as ``twin.pool`` does for workers.
+    ``prctl`` is looked up here, before the fork: the child then makes one foreign call and
+    loads nothing (a dlopen between fork and exec can deadlock on a lock another thread held)."""
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+
     def tie() -> None:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
         if os.getppid() != parent:          # it died before the prctl
             os._exit(1)
     return tie

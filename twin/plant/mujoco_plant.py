@@ -227,7 +227,7 @@ class MujocoPlant:
             self.rotor_dof = np.array([m.jnt_dofadr[j] for j in rot])
             self.rotor_qpos = np.array([m.jnt_qposadr[j] for j in rot])
             self.motor_act = np.array([m.actuator_actadr[a] for a in self.motor])
-            self._motor_ids = (int(self.motor[0]), int(self.motor[1]))
+            self._motor = _as_slice(self.motor)
             self._act = self.data.act[_as_slice(self.motor_act)]    # a view: no copy
             # wrap index of the rotor coefficient in each EMA link (written first)
             self.ema_rotor_wrap = m.tendon_adr[self.ema_link]
@@ -383,12 +383,9 @@ class MujocoPlant:
         form (k s0 + c s1, ...) it costs ~4 us less a lab sample but is not bitwise the same
         (numpy's matmul rounds differently, e.g. by fused multiply-adds: 2.2 % of random
         inputs differ in the last bit, enough to move a 100 s deep-shaft run's results), so
-        the recorded results keep this form. Through ``np.dot``, the same BLAS product as
-        ``np.matmul`` (bitwise equal on 2 million random sensor vectors of each preset;
-        ``tests/test_speed_paths.py``) at ~7 us a lab sample in the loop where ``np.matmul``
-        on the transposed sensor view cost ~19 us."""
+        the recorded results keep this form."""
         buf = self._buf
-        np.dot(self._w, self._sd_t, out=buf[:6])
+        np.matmul(self._w, self._sd_t, out=buf[:6])
         tension = buf[0]
         if tension[0] < 0.0:               # the links' clamp (scalar tests: ~10x cheaper
             tension[0] = 0.0               # than a ufunc on two numbers)
@@ -548,13 +545,8 @@ class MujocoPlant:
     def set_drum_reference(self, theta: float, omega: float) -> None:
         self.data.ctrl[self.drum_servo] = self.drum_control(theta, omega)
 
-    def set_currents(self, i_cmd: np.ndarray | tuple[float, float]) -> None:
-        """q-axis current commands (left, right), A: two scalar writes (an array copied into
-        ``ctrl`` cost ~8 us a sample after ``mj_step``, the scalar writes ~1)."""
-        a, b = i_cmd
-        ctrl, (i, j) = self._ctrl, self._motor_ids
-        ctrl[i] = a
-        ctrl[j] = b
+    def set_currents(self, i_cmd: np.ndarray) -> None:
+        self._ctrl[self._motor] = i_cmd
 
     def set_efficiency(self, factor: np.ndarray) -> None:
         """Torque produced per unit q-axis current, 1 - z_mulf (f_af2 = -z_mulf i_q)."""
