@@ -1,5 +1,5 @@
-"""The loop's cheaper forms compute exactly what the forms they replaced computed (bitwise):
-the recorded results depend on the last bit (docs/speed.md)."""
+"""The measurement's arithmetic is pinned to the last bit: the recorded results depend on it
+(docs/speed.md: a scalar rewrite, cheaper, moved a 100 s deep-shaft result)."""
 
 import numpy as np
 import pytest
@@ -10,9 +10,9 @@ from twin.plant.params import PRESETS
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_measure_is_the_matmul_form_bitwise(preset):
-    """``measure`` (``np.dot`` into the reused rows) equals the documented law in the
-    ``np.matmul`` form the results were recorded with, on random sensor values spanning
-    16 decades (a scalar k s0 + c s1 would differ in the last bit for ~2 % of them)."""
+    """``measure`` equals the documented law in the ``np.matmul`` form the results were
+    recorded with, on random sensor values spanning 16 decades (a scalar k s0 + c s1 differs
+    in the last bit for 16 % of these; measured)."""
     p = PRESETS[preset]
     plant = MujocoPlant.from_params(p)
     sd = plant._sd

@@ -33,7 +33,7 @@ from twin.plant.profile import DrumSchedule, Event, Profile
 from twin.sim.rollout import FRAME_EVERY, Rollout
 
 BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
-ROW_FLUSH = 256              # samples of appended rows between copies into the record
+ROW_FLUSH = 4096             # samples of appended rows between copies into the record
 
 
 def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -119,13 +119,12 @@ class SampledLoop:
         self.raw = np.zeros((n, 7, 2))        # Measurements rows, as the controller saw them
         self.q = np.zeros((n, 3))
         self.u = rec.current_cmd_a
-        # Measurements, current commands, positions and smallest element forces are appended
-        # per sample as Python values (``tolist`` of the measurement rows) and copied into the
-        # arrays every ROW_FLUSH samples and by finish(): a numpy row write cost ~2 us a
-        # sample warm and ~8 us inside the callback, after mj_step. The lists hold ~1.2 kB a
-        # sample (Python floats), so they are flushed often enough to stay a small fixed
-        # amount (~0.3 MB) beside the record, which runner.run_bytes estimates per sample.
-        self.raw_rows: list[list] = []
+        # Current commands, positions and smallest element forces are appended per sample as
+        # the Python values they already are and copied into the arrays every ROW_FLUSH
+        # samples and by finish(): a numpy row write from a tuple cost ~2 us a sample (more
+        # inside the callback, after mj_step). The measurement rows are written as an array
+        # row: as lists they cost as much again in their conversion (nested lists: ~4 us a
+        # sample warm), and ~1.2 kB a sample of Python floats until flushed.
         self.u_rows: list[tuple] = []
         self.q_rows: list[tuple] = []
         self.min_rows: list[float] = []
@@ -183,12 +182,12 @@ class SampledLoop:
         except (TypeError, ValueError):
             ok = False
         if ok:
-            plant.set_currents((a, b))
+            plant.set_currents(u)
         else:
             plant.set_currents(self.limited(k, u))       # refuses all but two finite numbers
             a, b = np.asarray(u, dtype=float).tolist()
-        self.raw_rows.append(plant.measurement_rows.tolist() if y is plant.meas else
-                             [getattr(y, f.name).tolist() for f in dataclasses.fields(y)])
+        self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
+            [getattr(y, f.name) for f in dataclasses.fields(y)])
         self.u_rows.append((a, b))           # as returned, before the clip
         self.q_rows.append(plant.positions())
         self.min_rows.append(f_min)
@@ -205,11 +204,9 @@ class SampledLoop:
         """Copy the appended current-command, position and force rows into their arrays."""
         a, n = self.rows_done, self.rows_done + len(self.q_rows)
         if n > a:
-            self.raw[a:n] = self.raw_rows
             self.u[a:n] = self.u_rows
             self.q[a:n] = self.q_rows
             self.min_force[a:n] = self.min_rows
-            self.raw_rows.clear()
             self.u_rows.clear()
             self.q_rows.clear()
             self.min_rows.clear()
@@ -270,12 +267,14 @@ class SampledLoop:
         """Unpack the raw buffers into the record, for the samples run so far (after a
         failure too: ``strict=False`` leaves telemetry that cannot be unpacked as NaN instead
         of raising). May be called again as the run goes on: each call unpacks only the
-        samples that ran since the last one (a live stream calls it every chunk)."""
+        samples that ran since the last one (a live stream calls it every chunk). Its time
+        counts in the run's ``wall_s``: the unpacking is the deferred part of the per-sample
+        records (AFODST's telemetry: ~8 us a lab sample)."""
+        t0 = time.perf_counter()
         self.flush_rows()
         rec, n, raw = self.rec, self.k, self.raw
         a = self.unpacked
         rec.samples_done = n
-        rec.wall_s = self.wall_s
         rec.meta.update(self.plant.describe())
         rec.tension_n[a:n] = raw[a:n, 0]
         rec.motor_speed_rad_s[a:n] = raw[a:n, 2]
@@ -308,6 +307,8 @@ class SampledLoop:
                                      f"fit a {arr.shape[1:] or 'scalar'} record: {e}") from None
         if complete:
             self.telemetry_unpacked = nrows
+        self.wall_s += time.perf_counter() - t0
+        rec.wall_s = self.wall_s
         return rec
 
 

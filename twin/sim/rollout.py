@@ -33,7 +33,8 @@ class Rollout:
     samples; ``telemetry`` the controller's internals by name (NaN where not written);
     ``static_tension_n`` the tensions at the initial static equilibrium; ``meta`` what ran
     (preset, controller, plant, seed, duration_s, control_period_s, timestep_s, ...);
-    ``wall_s`` the wall time of the stepping; ``params`` the parameter set;
+    ``wall_s`` the wall time of the stepping and of unpacking its records; ``params`` the
+    parameter set;
     ``min_segment_tension_n`` (n,) the smallest force of any tension-only rope element
     (segments and load-cell links) at each sample (0 where something is slack; on the MuJoCo
     plant as applied over the last physics step before the sample instant);
