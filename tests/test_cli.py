@@ -167,11 +167,16 @@ def test_validate_help_names_every_case(capsys):
     assert f"{CASES[0]}-{CASES[-1]}" in " ".join(capsys.readouterr().out.split())
 
 
-def test_run_says_what_it_injects(capsys):
+def test_run_says_what_it_injects(tmp_path, capsys):
     """A scenario's own faults are named, not 'condition None' (or a flag's condition
     alone while the scenario's faults still act)."""
-    assert main(["run", "--scenario", "lab_condition4_stuck", "--duration", "4", "-q"]) == 0
-    assert capsys.readouterr().out.splitlines()[0].startswith("lab / afodst / 1 fault:")
+    f = _scenario(tmp_path, 'controller = "pid"\nduration = 0.05\n[[faults]]\n'
+                            'actuator = "right"\nkind = "stuck"\nstart = 0.01\nstop = 0.03\n')
+    assert main(["run", "--scenario", f, "-q"]) == 0
+    assert capsys.readouterr().out.splitlines()[0].startswith("lab / pid / 1 fault:")
+    assert main(["run", "--scenario", f, "--condition", "2", "-q"]) == 0
+    assert capsys.readouterr().out.splitlines()[0].startswith("lab / pid / condition 2 + 1 "
+                                                               "fault:")
 
 
 def test_a_built_in_scenario_named_as_a_file_gets_its_name(tmp_path, capsys, monkeypatch):

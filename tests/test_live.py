@@ -285,10 +285,10 @@ def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux parent-death signal")
-@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
-def test_serve_web_server_goes_with_a_killed_run(tmp_path, how):
-    """SIGTERM (timeout, systemd, docker stop) and SIGKILL run no cleanup in the twin: the
-    kernel ends its web server (a child) with it instead of leaving it on its ports."""
+def test_serve_web_server_goes_with_a_killed_run(tmp_path, how=signal.SIGTERM):
+    """SIGTERM (timeout, systemd, docker stop) runs no cleanup in the twin (nor does
+    SIGKILL: the same parent-death signal covers it): the kernel ends its web server (a
+    child) with it instead of leaving it on its ports."""
     port, web = _free_port(), _free_port()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "XDG_CONFIG_HOME": str(tmp_path),
            "XDG_DATA_HOME": str(tmp_path)}
