@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -285,7 +286,7 @@ def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux parent-death signal")
-def test_serve_web_server_goes_with_a_killed_run(tmp_path, how=signal.SIGTERM):
+def test_serve_web_server_goes_with_a_killed_run(tmp_path):
     """SIGTERM (timeout, systemd, docker stop) runs no cleanup in the twin (nor does
     SIGKILL: the same parent-death signal covers it): the kernel ends its web server (a
     child) with it instead of leaving it on its ports."""
@@ -300,9 +301,9 @@ def test_serve_web_server_goes_with_a_killed_run(tmp_path, how=signal.SIGTERM):
     while not viewer.listening("127.0.0.1", port):
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
         time.sleep(0.2)
-    proc.send_signal(how)
+    proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=30)
-    assert proc.returncode == -how
+    assert proc.returncode == -signal.SIGTERM
     deadline = time.monotonic() + 10
     while viewer.listening("127.0.0.1", port) or viewer.listening("127.0.0.1", web):
         assert time.monotonic() < deadline, "the rerun server outlived the killed run"
@@ -339,7 +340,6 @@ def test_a_viewer_gone_at_the_end_loses_no_output(tmp_path, capsys, monkeypatch)
         with contextlib.suppress(OSError):
             while True:
                 sink.accept()[0].close()
-    import threading
     threading.Thread(target=drop, daemon=True).start()
     out = tmp_path / "run.json"
     try:
@@ -351,6 +351,25 @@ def test_a_viewer_gone_at_the_end_loses_no_output(tmp_path, capsys, monkeypatch)
     assert code == 1, err
     assert "the viewer did not receive the end of the run" in err
     assert json.loads(out.read_text())["samples"] == 100
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["--connect", "http://127.0.0.1:9876"], "--connect"),
+    (["--connect", "99999"], "--connect"),
+    (["--connect", "rerun+http://127.0.0.1:99999/proxy"], "--connect"),   # ValueError
+    (["--connect", "rerun+http://127.0.0.1:port/proxy"], "--connect"),
+    (["--connect", "rerun+http://[::1/proxy"], "--connect"),
+    (["--connect", "rerun+http://127.0.0.1:0/proxy"], "--connect"),
+    (["--serve-web", "--port", "0"], "--port"),
+    (["--serve-web", "--bind", "localhost-ish"], "--bind"),
+    (["--serve-web", "--port", "9000", "--web-port", "9000"], "--web-port"),
+    (["--stdout", "--json", "-"], "--json"),
+    (["--stdout", "--trace", "-"], "--trace"),
+])
+def test_bad_rerun_flags_exit_2_naming_the_flag(argv, flag, capsys):
+    assert main(["run", "--duration", "0.1", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and flag in err
 
 
 def test_connect_to_nothing_is_refused_before_the_run(capsys):
