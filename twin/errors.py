@@ -17,6 +17,10 @@ class BadInput(ValueError):
         self.field = field
         self._message = message
 
+    def renamed(self, field: str) -> BadInput:
+        """The same refusal naming ``field`` instead (a flag, or the entry of a file)."""
+        return BadInput(field, self._message)
+
     def __reduce__(self):        # picklable, so it crosses process and Dask boundaries intact
         return type(self), (self.field, self._message), self.__dict__
 

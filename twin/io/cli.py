@@ -229,7 +229,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         return load_scenario(args.scenario).with_flags(**flags)
     except BadInput as e:       # a value given on the command line is named by its flag
         if flags.get(e.field) is not None:
-            raise BadInput(f"--{e.field}", str(e).split(": ", 1)[1]) from None
+            raise e.renamed(f"--{e.field}") from None
         raise
 
 
@@ -241,7 +241,7 @@ def _params(args: argparse.Namespace):
         try:
             p = p.replace(rope_segments=segments)
         except BadInput as e:
-            raise BadInput("--segments", str(e).split(": ", 1)[1]) from None
+            raise e.renamed("--segments") from None
     return sc, p
 
 
@@ -553,7 +553,7 @@ def tuning_scenarios(paths: list[str], preset: str) -> tuple[tuning.FaultScenari
             sc.validate(resources=True)
         except BadInput as e:                  # name the flag and file as well as the key
             field = "--scenarios" if e.field == "--scenario" else f"{path}: {e.field}"
-            raise BadInput(field, str(e).split(": ", 1)[1]) from None
+            raise e.renamed(field) from None
         if sc.preset != preset:
             raise BadInput(f"{path}: preset", f"is {sc.preset!r}, but tuning runs on "
                                               f"{preset!r}")

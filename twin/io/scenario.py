@@ -293,9 +293,7 @@ def _parse_events(raw: Any) -> tuple[Event, ...]:
         try:
             e: Event = Estop(**v) if kind == "estop" else LoadChange(**v)
         except BadInput as err:        # name the entry, not a generic event
-            raise BadInput(f"events[{i}]" + err.field.removeprefix(kind),
-                           str(err).split(": ", 1)[1]) from None
-        e.check(f"events[{i}]")
+            raise err.renamed(f"events[{i}]" + err.field.removeprefix(kind)) from None
         out.append(e)
     return tuple(out)
 
@@ -387,8 +385,7 @@ def parse(data: dict[str, Any], base: Path | None = None) -> Scenario:
         try:
             faults.append(Fault(**values))
         except BadInput as e:          # name the entry, not a generic fault
-            raise BadInput(f"faults[{i}]" + e.field.removeprefix("fault"),
-                           str(e).split(": ", 1)[1]) from None
+            raise e.renamed(f"faults[{i}]" + e.field.removeprefix("fault")) from None
     kw["faults"] = tuple(faults)
     if "profile" in data:
         kw["profile"] = _parse_profile(data["profile"], base)
