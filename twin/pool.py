@@ -24,13 +24,17 @@ from typing import Any
 
 WATCHDOG_PERIOD_S = 0.5
 PR_SET_PDEATHSIG = 1                 # linux/prctl.h
+# libc's prctl, looked up once at import, in the parent: a forked child (a pool worker, or the
+# viewer's server before its exec) then loads nothing, since a dlopen after a fork can block
+# on a loader lock that another thread of the parent held at the fork. A spawned worker
+# imports this module afresh, in a process without other threads.
+PRCTL = ctypes.CDLL(None, use_errno=True).prctl if sys.platform.startswith("linux") else None
 
 
 def _die_with_parent(parent: int | None, pdeathsig: bool) -> None:
     """Pool initializer (module docstring): the worker goes when its parent does."""
-    if pdeathsig and sys.platform.startswith("linux"):
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if pdeathsig and PRCTL is not None:
+        PRCTL(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     parent = os.getppid() if parent is None else parent
     if os.getppid() != parent:                                 # it died before the prctl
         os._exit(1)

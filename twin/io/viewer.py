@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ctypes
 import importlib.util
 import ipaddress
 import os
@@ -39,7 +38,7 @@ from pathlib import Path
 from urllib.parse import quote, urlsplit
 
 from twin.errors import BadInput
-from twin.pool import PR_SET_PDEATHSIG
+from twin.pool import PR_SET_PDEATHSIG, PRCTL
 
 DEFAULT_PORT = 9876          # rerun's default gRPC port (viewer and server)
 DEFAULT_WEB_PORT = 9090      # rerun's default web viewer port
@@ -199,9 +198,10 @@ def _can_tie_to_parent() -> bool:
 def _dies_with_parent(parent: int):
     """``preexec_fn`` of the web server: the kernel sends it SIGTERM when this process dies
     (also by SIGTERM or SIGKILL, which run no ``finally``), as ``twin.pool`` does for workers.
-    ``prctl`` is looked up here, before the fork: the child then makes one foreign call and
-    loads nothing (a dlopen between fork and exec can deadlock on a lock another thread held)."""
-    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    ``prctl`` was looked up at import (``twin.pool.PRCTL``): the child makes one foreign call
+    and loads nothing (a dlopen between fork and exec can deadlock on a lock another thread
+    held). Linux only (the caller checks)."""
+    prctl = PRCTL
 
     def tie() -> None:
         prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
