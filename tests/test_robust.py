@@ -402,7 +402,8 @@ def test_gains_of_the_wrong_types_are_refused(tmp_path):
     (["--json", "{d}/x", "--record", "{d}/./x"], "--record"),
     (["--json", "-", "--trace", "-"], "--trace"), (["--json", "/sys/r.json"], "--json"),
     (["--json", "{d}/" + "n" * 300 + ".json"], "--json"),      # ENAMETOOLONG: an OSError
-    (["--record", "{d}/" + "n" * 300 + "/r.rrd"], "--record")])
+    (["--record", "{d}/" + "n" * 300 + "/r.rrd"], "--record"),
+    (["--record", "{d}/r.txt"], "--record"), (["--record", "{d}/r"], "--record")])  # not .rrd
 def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, flags, field):
     def no_run(*args, **kwargs):
         raise AssertionError("the run started")
