@@ -153,6 +153,7 @@ def _stepped(p, currents):
     (lambda p: twin.condition_faults(4, "x"), "duration"),
     (lambda p: twin.condition_faults(4, -1.0), "duration"),
     (lambda p: twin.record(5, "run.rrd"), "rollout"),
+    (lambda p: twin.record(twin.simulate(p, "none", duration_s=0.01), "run.txt"), "path"),
     (lambda p: twin.simulate(p, "pid", duration_s=0.01, events=5), "events"),   # TypeError
     (lambda p: twin.simulate(p, "pid", faults=[Fault("right", "stuck", 0.0, 0.0105, 0.0106)],
                              duration_s=0.02), "faults[0].stop"),      # acts on no sample

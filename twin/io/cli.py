@@ -1012,12 +1012,10 @@ def check_outputs(args: argparse.Namespace) -> None:
             given.append((flag, value(flag)))
     files.check_distinct(given)
     if getattr(args, "record", None) is not None:
-        from twin.io.recording import check_recording_enabled
+        from twin.io.recording import check_record_path, check_recording_enabled
         check_recording_enabled()
-        if args.command == "run" and Path(args.record).suffix.lower() != ".rrd":
-            # the viewer (`rerun FILE`) picks its loader by the extension: another one would
-            # not open as a recording
-            raise BadInput("--record", f"must end in .rrd (got {args.record!r})")
+        if args.command == "run":                      # table2's --record is a folder
+            check_record_path(args.record, "--record")
 
 
 COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,

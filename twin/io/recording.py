@@ -474,8 +474,17 @@ def record(rollout: Rollout, path: str | os.PathLike, *, error: str | None = Non
     if rollout.params is None:
         raise BadInput("rollout", "has no parameter set (made outside twin.simulate?); use "
                                   "write_recording(rollout, path, params)")
+    check_record_path(path, "path")
     files.check_output_file(path, "path")
     write_recording(rollout, path, rollout.params, error, exaggeration=exaggeration)
+
+
+def check_record_path(path: str | os.PathLike, field: str) -> None:
+    """Refuse a recording path not ending in .rrd (BadInput naming ``field``): the viewer
+    (``rerun PATH``) picks its loader by the extension, so e.g. ``run.txt`` would open as a
+    text document."""
+    if Path(path).suffix.lower() != ".rrd":
+        raise BadInput(field, f"must end in .rrd (got {str(path)!r})")
 
 
 def write_comparison(rollouts: Mapping[str, Rollout], path: str | os.PathLike,
