@@ -138,6 +138,8 @@ def _stepped(p, currents):
     (lambda p: _stepped(p, {"left": 1.0}), "currents"),
     (lambda p: _stepped(p, [1.0, [2.0]]), "currents"),
     (lambda p: _stepped(p, [1.0, "x"]), "currents"),
+    (lambda p: _stepped(p, ["1", "2"]), "currents"),         # not parsed as numbers
+    (lambda p: _stepped(p, [1e-3j, 0.0]), "currents"),       # nor the real part kept
     # a Scenario made directly, not parsed: its tables are checked as a file's are
     (lambda p: twin.Scenario(plant_overrides=[1]).validate(), "plant_overrides"),
     (lambda p: twin.Scenario(profile="fast").validate(), "profile"),

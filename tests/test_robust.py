@@ -17,6 +17,7 @@ import threading
 import time
 import tracemalloc
 import uuid
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -286,11 +287,42 @@ class _Commands:
 def test_a_failing_controller_ends_the_run_with_its_record(plant):
     for ctrl, words in [(_Commands(np.array([math.nan, 0.0]), 0.05), "non-finite left"),
                         (_Commands(None, 0.05, raises=True), "ZeroDivisionError: boom"),
-                        (_Commands(np.zeros(3), 0.05), "two currents")]:
-        with pytest.raises(twin.ControllerFailed, match=words) as e:
-            twin.simulate(LAB, ctrl, duration_s=0.1, plant=plant)
+                        (_Commands(np.zeros(3), 0.05), "two currents"),
+                        # not converted: numpy would drop the imaginary part with a warning
+                        # and parse the strings as numbers
+                        (_Commands(np.array([1e-3j, 0.0]), 0.05), "two currents"),
+                        (_Commands(["1", "2"], 0.05), "two currents"),
+                        (_Commands(np.zeros((2, 1)), 0.05), "two currents")]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")          # no ComplexWarning on the user's stderr
+            with pytest.raises(twin.ControllerFailed, match=words) as e:
+                twin.simulate(LAB, ctrl, duration_s=0.1, plant=plant)
         assert e.value.time_s == pytest.approx(0.05)
         assert e.value.rollout.samples_done == 50
+        assert "\n" not in str(e.value)           # one line, also for an array's repr
+
+
+class _EditsItsMeasurement:
+    """Holds the rotors, and halves the load-cell readings it was given, in place."""
+
+    def __init__(self, edits):
+        self.edits = edits
+
+    def reset(self):
+        pass
+
+    def step(self, t, y):
+        if self.edits:
+            y.tension_n *= 0.5
+        return y.current_a.copy()
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "ode"])
+def test_a_controller_editing_its_measurement_changes_neither_record_nor_metrics(plant):
+    runs = [twin.simulate(LAB, _EditsItsMeasurement(edits), duration_s=0.2, plant=plant)
+            for edits in (False, True)]
+    np.testing.assert_array_equal(runs[0].tension_n, runs[1].tension_n)
+    assert runs[0].metrics() == runs[1].metrics()
 
 
 EXITING_MODULE = """

@@ -20,7 +20,7 @@ from twin.gains.factory import make_controller
 from twin.plant.faults import Fault
 from twin.plant.params import PlantParams
 from twin.plant.profile import Event, Profile
-from twin.sim.loop import ChunkHook, SampledLoop
+from twin.sim.loop import ChunkHook, SampledLoop, real_numbers
 from twin.sim.rollout import Rollout
 from twin.sim.runner import check_meta, check_run, event_tuple, make_plant, run
 
@@ -159,11 +159,8 @@ class Simulation:
                 raise BadInput("currents", "are required: this Simulation has no controller")
             loop.currents = None
         else:
-            try:
-                u = np.asarray(currents, dtype=float)
-            except (TypeError, ValueError):       # strings, dicts, ragged lists
-                u = np.full(0, np.nan)
-            if u.shape != (2,) or not np.all(np.isfinite(u)):
+            u = real_numbers(currents)            # None: strings, complex, dicts, ragged
+            if u is None or u.shape != (2,) or not np.all(np.isfinite(u)):
                 raise BadInput("currents", f"must be two finite numbers, A (got {currents!r})")
             loop.currents = u
         k = loop.k

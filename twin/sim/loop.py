@@ -158,6 +158,11 @@ class SampledLoop:
             if self.noise or self.quantum:
                 y = self.corrupt(y)
         f_min = plant.min_segment_force()
+        # the measurement row as the controller is given it, recorded before it runs: a
+        # controller that edits its measurement in place changes neither the record nor the
+        # metrics
+        self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
+            [getattr(y, f.name) for f in dataclasses.fields(y)])
         plant.apply(k)
         controller = self.controller
         external = self.currents is not None
@@ -186,8 +191,6 @@ class SampledLoop:
         else:
             plant.set_currents(self.limited(k, u))       # refuses all but two finite numbers
             a, b = np.asarray(u, dtype=float).tolist()
-        self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
-            [getattr(y, f.name) for f in dataclasses.fields(y)])
         self.u_rows.append((a, b))           # as returned, before the clip
         self.q_rows.append(plant.positions())
         self.min_rows.append(f_min)
@@ -215,17 +218,14 @@ class SampledLoop:
     def limited(self, k: int, u: Any) -> np.ndarray:
         """Currents ``u`` of sample ``k`` that are not two numbers within the limit: clipped
         to +/- i_max if finite, else ControllerFailed."""
-        try:
-            v = np.asarray(u, dtype=float)
-        except (TypeError, ValueError):
-            v = None
+        v = real_numbers(u)
         if v is None or v.shape != (2,):
             raise ControllerFailed(k * self.period, f"step() must return two currents (A), "
-                                                    f"left and right (got {u!r})")
+                                                    f"left and right (got {_short(u)})")
         if not np.all(np.isfinite(v)):
             side = SIDES[int(np.argmin(np.isfinite(v)))]
             raise ControllerFailed(k * self.period, f"step() returned a non-finite {side} "
-                                                    f"current command ({u!r})")
+                                                    f"current command ({_short(u)})")
         return np.clip(v, -self.current_limit, self.current_limit)
 
     def check(self, k: int, y: Measurements) -> None:
@@ -310,6 +310,31 @@ class SampledLoop:
         self.wall_s += time.perf_counter() - t0
         rec.wall_s = self.wall_s
         return rec
+
+
+def real_numbers(u: Any) -> np.ndarray | None:
+    """``u`` as a float array if it holds real numbers only, else None: strings, bytes and
+    complex values are refused rather than converted (numpy would parse "1" as 1.0 and drop
+    an imaginary part with a warning)."""
+    if isinstance(u, np.ndarray):
+        return u.astype(float) if u.dtype.kind in "biuf" else None
+    try:
+        items = list(u)
+    except TypeError:
+        return None
+    if any(isinstance(x, str | bytes | complex | np.complexfloating | np.ndarray) and
+           not (isinstance(x, np.ndarray) and x.dtype.kind in "biuf") for x in items):
+        return None
+    try:
+        return np.asarray(items, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
+def _short(value: Any, width: int = 80) -> str:
+    """A one-line repr of ``value`` for a one-line message (an array's repr spans lines)."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def _where(e: BaseException) -> str:
