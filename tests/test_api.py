@@ -157,6 +157,13 @@ def _stepped(p, currents):
     (lambda p: twin.record(5, "run.rrd"), "rollout"),
     (lambda p: twin.record(twin.simulate(p, "none", duration_s=0.01), "run.txt"), "path"),
     (lambda p: twin.simulate(p, "pid", duration_s=0.01, events=5), "events"),   # TypeError
+    # resistance faults on one EMA add up: their sum is held to the drive's peak torque too
+    (lambda p: twin.simulate(p, "pid", faults=[Fault("left", "resistance", 5.0, 0.6, 0.9),
+                                               Fault("left", "resistance", 5.0, 0.6, 0.9)],
+                             duration_s=1.0), "faults[1].magnitude"),
+    (lambda p: twin.simulate(p, "pid", faults=[*twin.condition_faults(4, 6.0),
+                                               Fault("right", "resistance", 5.7, 2.5, 3.5)],
+                             duration_s=6.0), "faults[2].magnitude"),
     (lambda p: twin.simulate(p, "pid", faults=[Fault("right", "stuck", 0.0, 0.0105, 0.0106)],
                              duration_s=0.02), "faults[0].stop"),      # acts on no sample
     (lambda p: twin.Simulation(p, "pid", duration_s=0.01, events=None), "events"),

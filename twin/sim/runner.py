@@ -26,7 +26,7 @@ import numpy as np
 from controllers.base import Controller, check_controller
 from twin.errors import BadInput
 from twin.plant.base import Plant
-from twin.plant.faults import Fault
+from twin.plant.faults import ACTUATORS, Fault, FaultSchedule
 from twin.plant.mujoco_plant import MujocoPlant, choose_timestep, highest_frequency_rad_s
 from twin.plant.ode_plant import OdePlant
 from twin.plant.params import (
@@ -183,6 +183,29 @@ def check_budget(p: PlantParams, duration_s: float, plant: str,
     return n
 
 
+def check_summed_resistance(p: PlantParams, faults: list[Fault], duration_s: float,
+                            keys: list[str]) -> None:
+    """Resistance faults on one EMA add up (``FaultSchedule.build``); their sum, as the run
+    would apply it at its samples, must stay within the drive's peak torque K_t i_max, as a
+    single fault's amplitude must (BadInput naming the last of the overlapping faults)."""
+    mine = [i for i, f in enumerate(faults) if f.kind == "resistance"]
+    if len(mine) < 2:
+        return
+    times = np.arange(round(duration_s / p.control_period_s)) * p.control_period_s
+    total = FaultSchedule.build([faults[i] for i in mine], times).resistance
+    peak = p.torque_constant_n_m_a * p.current_limit_a
+    for side, name in enumerate(ACTUATORS):
+        k = int(np.argmax(np.abs(total[:, side])))
+        if abs(total[k, side]) > peak:
+            t = times[k]
+            last = max((i for i in mine if faults[i].actuator == name and
+                        faults[i].start <= t < faults[i].stop), key=lambda i: (faults[i].start, i))
+            raise BadInput(f"{keys[last]}.magnitude",
+                           f"the resistance faults on the {name} EMA add up to "
+                           f"{abs(total[k, side]):.4g} N m at t = {t:g} s, beyond the drive's "
+                           f"peak torque K_t i_max = {peak:.4g} N m")
+
+
 def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fault],
               duration_s: float, seed: int, plant: str, profile: Profile | None = None,
               events: Iterable[Event] = (), fields: RunFields = API_FIELDS,
@@ -230,6 +253,9 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
             raise BadInput(f"{key}.stop", f"window [{f.start:g}, {f.stop:g}) s holds no control "
                                           f"sample (one every {p.control_period_s:g} s): the "
                                           "fault would never act")
+    check_summed_resistance(p, out, float(duration_s),
+                            [fault_keys[i] if fault_keys is not None else f"{fields.faults}[{i}]"
+                             for i in range(len(out))])
     if resources:
         check_budget(p, float(duration_s), plant, fields, wound_m(profile))
     elif round(duration_s / p.control_period_s) < 1:
