@@ -302,6 +302,40 @@ def test_a_failing_controller_ends_the_run_with_its_record(plant):
         assert "\n" not in str(e.value)           # one line, also for an array's repr
 
 
+class _Telemetry:
+    """Declares a scalar telemetry key "x"; from ``at_s`` on its telemetry is ``bad``."""
+
+    telemetry_keys = {"x": 1}
+
+    def __init__(self, bad, at_s):
+        self.bad, self.at_s = bad, at_s
+        self.telemetry = {"x": 0.0}
+
+    def reset(self):
+        pass
+
+    def step(self, t, y):
+        self.telemetry = self.bad if t >= self.at_s else {"x": t}
+        return y.current_a.copy()
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "ode"])
+@pytest.mark.parametrize("bad, words", [({}, "lacks the key 'x'"),
+                                        ({"x": np.zeros(3)}, "do not fit a scalar"),
+                                        ({"x": "abc"}, "do not fit a scalar"),
+                                        ({"x": {"y": 1}}, "do not fit a scalar"),
+                                        (None, "cannot be read")])
+def test_telemetry_unlike_its_keys_fails_the_run_at_that_sample_with_its_record(plant, bad,
+                                                                               words):
+    """Was a bare KeyError or ValueError once the run had ended, with no record."""
+    with pytest.raises(twin.ControllerFailed, match=words) as e:
+        twin.simulate(LAB, _Telemetry(bad, 0.05), duration_s=0.1, plant=plant)
+    assert e.value.time_s == pytest.approx(0.05)
+    r = e.value.rollout
+    assert r.samples_done == 50
+    np.testing.assert_array_equal(r.telemetry["x"][:50], np.arange(50) * 1e-3)
+
+
 class _EditsItsMeasurement:
     """Holds the rotors, and halves the load-cell readings it was given, in place."""
 

@@ -142,6 +142,7 @@ class SampledLoop:
         self.currents: np.ndarray | None = None      # externally given currents (no controller)
         self.wall_s = 0.0
         self.unpacked = 0            # samples already unpacked into the record by finish()
+        self.valid_k: int | None = None   # telemetry that did not fit from this sample on
         self.telemetry_unpacked = 0
 
     # ---------------------------------------------------------------- per sample
@@ -197,11 +198,29 @@ class SampledLoop:
         if len(self.q_rows) == ROW_FLUSH:
             self.flush_rows()
         if self.telemetry_of is not None:
-            self.telemetry_rows.append(self.telemetry_of(controller.telemetry) if not external
-                                       else self.no_telemetry)
+            if external:
+                self.telemetry_rows.append(self.no_telemetry)
+            else:
+                try:
+                    self.telemetry_rows.append(self.telemetry_of(controller.telemetry))
+                except Exception as e:         # noqa: BLE001  (the user's telemetry object)
+                    raise ControllerFailed(k * self.period, self.telemetry_error(e)) from e
         if k % FRAME_EVERY == 0:
             self.rec.frame_qpos[k // FRAME_EVERY] = plant.coordinates()
         self.k = k + 1
+
+    @staticmethod
+    def _first_misfit(j: int, shape: tuple, rows: list, b: int, nrows: int) -> int:
+        """Offset (from ``b``) of the first telemetry row whose ``j``-th value is not a
+        number of ``shape`` (the error path only)."""
+        return next((i for i in range(nrows - b) if _misfits(rows[b + i][j], shape)), 0)
+
+    def telemetry_error(self, e: Exception) -> str:
+        """The message for a ``telemetry`` that does not hold its declared keys."""
+        what = f"lacks the key {e}" if isinstance(e, KeyError) else \
+            f"cannot be read ({type(e).__name__}: {e})"
+        return (f"telemetry {what}: it must hold every key of telemetry_keys "
+                f"({', '.join(map(repr, self.rec.telemetry))}) after each step()")
 
     def flush_rows(self) -> None:
         """Copy the appended current-command, position and force rows into their arrays."""
@@ -274,7 +293,7 @@ class SampledLoop:
         self.flush_rows()
         rec, n, raw = self.rec, self.k, self.raw
         a = self.unpacked
-        rec.samples_done = n
+        rec.samples_done = n if self.valid_k is None else min(n, self.valid_k)
         rec.meta.update(self.plant.describe())
         rec.tension_n[a:n] = raw[a:n, 0]
         rec.motor_speed_rad_s[a:n] = raw[a:n, 2]
@@ -298,18 +317,35 @@ class SampledLoop:
                 if values.shape != arr[b:nrows].shape:
                     raise ValueError(f"shape {values.shape[1:] or 'scalar'}")
                 arr[b:nrows] = values
-            except ValueError as e:
-                # a value whose shape changed between steps; when the run failed anyway the
-                # telemetry is dropped (NaN) so the original error is the one raised
+            except (ValueError, TypeError) as e:
+                # a value of another width or not a number: the rows from the first misfit on
+                # stay NaN; raised as the run's failure (strict), or left so when the run
+                # failed anyway and its own error is the one raised
                 complete = False
+                good = self._first_misfit(j, arr.shape[1:], rows, b, nrows)
+                if good:                         # the rows before the first misfit are kept
+                    arr[b:b + good] = np.array([row[j] for row in rows[b:b + good]],
+                                               dtype=float)
                 if strict:
-                    raise ValueError(f"telemetry {key!r}: the controller's values do not "
-                                     f"fit a {arr.shape[1:] or 'scalar'} record: {e}") from None
+                    k = b + good
+                    self.valid_k = k             # the record ends where the misfit begins
+                    rec.samples_done = k
+                    raise ControllerFailed(k * self.period, (
+                        f"telemetry {key!r}: the controller's values do not fit a "
+                        f"{arr.shape[1:] or 'scalar'} record of numbers: "
+                        f"{' '.join(str(e).split())}")) from None
         if complete:
             self.telemetry_unpacked = nrows
         self.wall_s += time.perf_counter() - t0
         rec.wall_s = self.wall_s
         return rec
+
+
+def _misfits(value: Any, shape: tuple) -> bool:
+    try:
+        return np.shape(np.asarray(value, dtype=float)) != shape
+    except (ValueError, TypeError):
+        return True
 
 
 def real_numbers(u: Any) -> np.ndarray | None:
@@ -371,6 +407,7 @@ def run_loop(loop: SampledLoop, on_chunk: ChunkHook | None = None,
                 with collector_paused():
                     loop.run_to(min(loop.n, k0 + chunk_samples))
                 on_chunk(loop.finish(), k0, loop.k)
+        return loop.finish()     # in the try: telemetry that does not fit fails here
     except BaseException as e:
         rec = loop.finish(strict=False)
         try:                 # also a user's own exception from on_chunk (an early stop), Ctrl-C
@@ -378,4 +415,3 @@ def run_loop(loop: SampledLoop, on_chunk: ChunkHook | None = None,
         except AttributeError:               # an exception type without attributes
             pass
         raise
-    return loop.finish()
