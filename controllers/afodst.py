@@ -45,6 +45,9 @@ class AfodstGains:
     @classmethod
     def from_dict(cls, d: dict) -> AfodstGains:
         d = dict(d)
+        for part in ("observer", "dsc"):
+            if not isinstance(d.get(part, {}), dict):
+                raise ValueError(f"{part} must be a table of gains (got {d[part]!r})")
         obs = ObserverGains(**{k: tuple(v) if isinstance(v, list) else v
                                for k, v in d.pop("observer", {}).items()})
         dsc = DscGains(**d.pop("dsc", {}))

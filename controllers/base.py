@@ -26,10 +26,17 @@ updated in place afterwards (store a copy or a tuple of a buffer the controller 
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, fields
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
+
+
+def is_number(value: Any) -> bool:
+    """A real number, not a bool: gain checks compare only these (other types are refused
+    by the registry's type check, with its own message)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 @dataclass

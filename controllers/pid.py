@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import DesignModel, Measurements
+from controllers.base import DesignModel, Measurements, is_number
 
 
 @dataclass(frozen=True)
@@ -25,6 +25,12 @@ class PidGains:
     speed_bandwidth_hz: float = 60.0  # PI speed loop crossover, sets kp = J w / K_t
     speed_integral_ratio: float = 0.2  # speed-loop ki = ratio * w * kp
     f_ref_n: float = 0.0
+
+    def __post_init__(self) -> None:
+        # the filter's divisor T_f + T_s (a negative T_f is no filter)
+        if is_number(self.derivative_filter_s) and not self.derivative_filter_s >= 0:
+            raise ValueError(f"derivative_filter_s must be >= 0 (got "
+                             f"{self.derivative_filter_s!r})")
 
 
 class PidControl:

@@ -459,6 +459,26 @@ def test_gains_of_the_wrong_types_are_refused(tmp_path):
     assert e.value.field == "--gains"
 
 
+@pytest.mark.parametrize("name, gains, words", [
+    ("afodst", {"dsc": {"barrier_rad_s": 0.0}}, "dsc.barrier_rad_s must be > 0"),
+    ("afodst", {"dsc": {"filter_time_s": 0.0}}, "dsc.filter_time_s must be > 0"),
+    ("afodst", {"dsc": {"e2_scale_rad_s": -1.0}}, "dsc.e2_scale_rad_s must be > 0"),
+    ("afodst", {"observer": {"p_x": 0.0}}, "observer.p_x must be > 0"),
+    ("afodst", {"observer": {"indicator_time_s": -1.0}}, "indicator_time_s must be >= 0"),
+    ("afodst", {"observer": "x"}, "observer must be a table"),
+    ("afsmc", {"boundary_n": 0.0}, "boundary_n must be > 0"),
+    ("afsmc", {"k_af": 0.0, "switch_gain_ratio": 1.0}, "k_af must be > 0"),
+    ("pid", {"derivative_filter_s": -1e-3}, "derivative_filter_s must be >= 0")])
+def test_gains_a_law_divides_by_are_refused_naming_the_gain(tmp_path, name, gains, words):
+    """Were a ZeroDivisionError inside the run (barrier_rad_s), or a refusal naming
+    --controller with "float division by zero" (p_x, filter_time_s)."""
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps({"controllers": {name: {"gains": gains}}}))
+    with pytest.raises(twin.BadInput, match=words) as e:
+        twin.make_controller(name, LAB, str(path), gains_field="--gains")
+    assert e.value.field == "--gains"
+
+
 # ---------------------------------------------------------------------------- outputs
 
 @pytest.mark.parametrize("flags,field", [
