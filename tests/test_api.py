@@ -259,6 +259,18 @@ def test_scenario_strings_round_trip_through_toml(text):
     assert twin.Scenario.from_toml(sc.to_toml()) == sc
 
 
+def test_a_scenario_of_numpy_values_writes_and_loads_back():
+    """validate() accepts numpy scalars; to_toml raised TypeError on them."""
+    sc = twin.Scenario(faults=[Fault("left", "efficiency", np.float32(0.5), np.float64(1.0),
+                                     np.int64(2))], seed=np.int64(3), duration=np.float64(3.0),
+                       plant_overrides={"skip_mass_kg": np.float32(3.0)})
+    sc.validate()
+    back = twin.Scenario.from_toml(sc.to_toml())
+    assert back.seed == 3 and back.duration == 3.0 and back.plant_overrides == {
+        "skip_mass_kg": 3.0}
+    assert back.faults == (Fault("left", "efficiency", 0.5, 1.0, 2.0),)
+
+
 def test_scenario_round_trip_and_run(lab):
     sc = twin.Scenario.from_dict({"preset": "lab", "controller": "pid", "duration": 0.3,
                                   "plant_overrides": {"load_offset_m": 0.001},

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from controllers import registry
 from twin import shipped
 from twin.api import simulate
@@ -299,6 +301,10 @@ def _parse_events(raw: Any) -> tuple[Event, ...]:
 
 
 def _toml_value(v: Any) -> str:
+    if isinstance(v, np.generic):          # numpy scalars, which validate() accepts
+        v = v.item()
+    if isinstance(v, tuple | np.ndarray):
+        v = list(v)
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, bool):
