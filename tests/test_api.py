@@ -271,6 +271,17 @@ def test_a_scenario_of_numpy_values_writes_and_loads_back():
     assert back.faults == (Fault("left", "efficiency", 0.5, 1.0, 2.0),)
 
 
+def test_condition_windows_are_cut_to_the_runs_samples():
+    """A duration off the sample grid: 2.5004 s runs 2500 samples, the last at 2.499 s, so
+    condition 4's window from 2.5 s acts on none; it was refused ("holds no control sample")
+    although conditions are cut to the run."""
+    sc = twin.Scenario(condition=4, duration=2.5004)
+    sc.validate()
+    assert sc.fault_list() == []
+    assert [f.start for f in twin.Scenario(condition=4, duration=2.5011).fault_list()] == \
+        [2.5, 2.5]
+
+
 def test_scenario_round_trip_and_run(lab):
     sc = twin.Scenario.from_dict({"preset": "lab", "controller": "pid", "duration": 0.3,
                                   "plant_overrides": {"load_offset_m": 0.001},

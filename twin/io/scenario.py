@@ -26,7 +26,7 @@ from twin.plant.profile import (
     LoadChange,
     Profile,
 )
-from twin.sim.runner import RunFields, check_run
+from twin.sim.runner import RunFields, check_run, covers_a_sample
 
 TOP_KEYS = {"preset", "controller", "plant", "duration", "seed", "condition",
             "plant_overrides", "faults", "profile", "events"}
@@ -136,7 +136,12 @@ class Scenario:
     def fault_list(self) -> list[Fault]:
         faults = list(self.faults)
         if self.condition is not None:
-            faults += condition_faults(self.condition, self.duration)
+            # cut to the run as its samples see it: a window that starts after the last
+            # sample (a duration off the sample grid, e.g. 2.5004 s of 1 ms samples) is left
+            # out, as one that starts after the duration is
+            period = self.params().control_period_s
+            faults += [f for f in condition_faults(self.condition, self.duration)
+                       if covers_a_sample(f, period, self.duration)]
         return faults
 
     def with_flags(self, **flags: Any) -> Scenario:
