@@ -8,7 +8,7 @@ import pytest
 from conftest import quiet
 
 from controllers import NoControl, PidControl
-from twin import design_model, simulate
+from twin import ControllerFailed, design_model, simulate
 from twin.plant.faults import Fault, condition_faults
 from twin.plant.mjcf import FREE, BuildOptions
 from twin.plant.mujoco_plant import MujocoPlant, stiffness_and_mass
@@ -218,7 +218,10 @@ class _ShapeShifter:
 
 
 def test_a_failed_run_raises_its_own_error_not_a_telemetry_one(lab):
-    with pytest.raises(RuntimeError, match="controller failed"):
+    with pytest.raises(RuntimeError, match="step\\(\\) raised RuntimeError: controller failed"):
         simulate(lab, _ShapeShifter(fail_at=20), faults=[], duration_s=0.1)
-    with pytest.raises(ValueError, match="telemetry 'x'"):        # a run that completes
+    # a run that completes fails at the first sample whose telemetry does not fit (was a
+    # ValueError after the run, without its record), with the record up to it
+    with pytest.raises(ControllerFailed, match="telemetry 'x'") as e:
         simulate(lab, _ShapeShifter(), faults=[], duration_s=0.1)
+    assert e.value.time_s == pytest.approx(0.005) and e.value.rollout.samples_done == 5
