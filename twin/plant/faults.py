@@ -91,7 +91,7 @@ class Fault:
             raise BadInput(f"{key}.stop", f"window [{self.start:g}, {self.stop:g}] s lies "
                                           f"outside the run [0, {duration:g}] s")
         if params is not None and self.kind == "resistance":
-            peak = params.torque_constant_n_m_a * params.current_limit_a
+            peak = params.peak_torque_n_m
             if self.magnitude > peak:
                 raise BadInput(f"{key}.magnitude", f"resistance amplitude z_addf must be in "
                                                    f"[0, {peak:.4g}] N m, the drive's peak "

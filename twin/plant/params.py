@@ -208,6 +208,11 @@ class PlantParams:
         return math.sin(math.radians(self.catenary_angle_deg))
 
     @property
+    def peak_torque_n_m(self) -> float:
+        """The drive's peak torque K_t i_max, N m."""
+        return self.torque_constant_n_m_a * self.current_limit_a
+
+    @property
     def torque_constant_n_m_a(self) -> float:
         """1.5 p psi_f: q-axis current to torque (SPEC Sec. 4)."""
         return 1.5 * self.motor_pole_pairs * self.motor_flux_wb
@@ -438,7 +443,7 @@ def validate(p: PlantParams, prefix: str = "plant_overrides.") -> None:
                                                     f"conveyance weight skip_mass_kg * "
                                                     f"gravity_m_s2 = "
                                                     f"{p.conveyance_weight_n:.4g} N")
-    peak = p.torque_constant_n_m_a * p.current_limit_a
+    peak = p.peak_torque_n_m
     if p.drivetrain_friction_n_m > peak:
         raise BadInput(f"{prefix}drivetrain_friction_n_m", f"{p.drivetrain_friction_n_m:g} N m "
                                                            f"exceeds the drive's peak torque "

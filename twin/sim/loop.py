@@ -329,7 +329,6 @@ class SampledLoop:
                 if strict:
                     k = b + good
                     self.valid_k = k             # the record ends where the misfit begins
-                    rec.samples_done = k
                     raise ControllerFailed(k * self.period, (
                         f"telemetry {key!r}: the controller's values do not fit a "
                         f"{arr.shape[1:] or 'scalar'} record of numbers: "

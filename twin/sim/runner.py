@@ -193,7 +193,7 @@ def check_summed_resistance(p: PlantParams, faults: list[Fault], duration_s: flo
         return
     times = np.arange(round(duration_s / p.control_period_s)) * p.control_period_s
     total = FaultSchedule.build([faults[i] for i in mine], times).resistance
-    peak = p.torque_constant_n_m_a * p.current_limit_a
+    peak = p.peak_torque_n_m
     for side, name in enumerate(ACTUATORS):
         k = int(np.argmax(np.abs(total[:, side])))
         if abs(total[k, side]) > peak:
@@ -244,8 +244,9 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
         raise BadInput(fields.faults, f"must be a list of twin.Fault (got "
                                       f"{type(faults).__name__})")
     out = list(faults)
-    for i, f in enumerate(out):
-        key = fault_keys[i] if fault_keys is not None else f"{fields.faults}[{i}]"
+    keys = [fault_keys[i] if fault_keys is not None else f"{fields.faults}[{i}]"
+            for i in range(len(out))]
+    for f, key in zip(out, keys, strict=True):
         if not isinstance(f, Fault):
             raise BadInput(key, f"must be a twin.Fault (got {type(f).__name__})")
         f.validate(duration_s, key, p)
@@ -253,9 +254,7 @@ def check_run(p: PlantParams, controller: Controller | None, faults: Iterable[Fa
             raise BadInput(f"{key}.stop", f"window [{f.start:g}, {f.stop:g}) s holds no control "
                                           f"sample (one every {p.control_period_s:g} s): the "
                                           "fault would never act")
-    check_summed_resistance(p, out, float(duration_s),
-                            [fault_keys[i] if fault_keys is not None else f"{fields.faults}[{i}]"
-                             for i in range(len(out))])
+    check_summed_resistance(p, out, float(duration_s), keys)
     if resources:
         check_budget(p, float(duration_s), plant, fields, wound_m(profile))
     elif round(duration_s / p.control_period_s) < 1:
