@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import DesignModel, Measurements, is_number
+from controllers.base import DesignModel, Measurements, is_number, require_positive
 
 _SET = (-1.0, 0.0, 1.0)
 
@@ -52,9 +52,7 @@ class AfsmcGains:
     switch_gain_ratio: float = 0.0    # r: > 0 sets eta = phi'(0) gamma / (r K_af); 0: eta
 
     def __post_init__(self) -> None:
-        # divisors of the law (a zero would fail at the design or inside the run)
-        if is_number(self.boundary_n) and not self.boundary_n > 0:
-            raise ValueError(f"boundary_n must be > 0 (got {self.boundary_n!r})")
+        require_positive(self, ("boundary_n",))
         if is_number(self.switch_gain_ratio) and is_number(self.k_af) and \
                 self.switch_gain_ratio > 0 and not self.k_af > 0:
             raise ValueError(f"k_af must be > 0 with switch_gain_ratio > 0 (got {self.k_af!r})")

@@ -39,6 +39,17 @@ def is_number(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
+def require_positive(gains: Any, names: tuple[str, ...], prefix: str = "",
+                     zero_ok: bool = False) -> None:
+    """ValueError unless each numeric gain ``names`` of ``gains`` is > 0 (>= 0 with
+    ``zero_ok``): the divisors of a law, which would fail only at the design or inside the
+    run. Non-numbers are left to the registry's type check."""
+    for name in names:
+        v = getattr(gains, name)
+        if is_number(v) and not (v >= 0 if zero_ok else v > 0):
+            raise ValueError(f"{prefix}{name} must be {'>=' if zero_ok else '>'} 0 (got {v!r})")
+
+
 @dataclass
 class Measurements:
     """One 1 kHz sample of the sensors, SI units, index 0 = left, 1 = right.

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.base import DesignModel, is_number
+from controllers.base import DesignModel, require_positive
 from controllers.rbf import RBF_UNITS, GaussianRBF
 
 
@@ -77,10 +77,8 @@ class DscGains:
                              f"(got {self.step1_split!r})")
         if not self.common_mode_rate >= 0:
             raise ValueError(f"common_mode_rate must be >= 0 (got {self.common_mode_rate!r})")
-        # divisors of the law (a zero would fail only inside the run, as ZeroDivisionError)
-        for name in ("e1_scale_n", "filter_time_s", "e2_scale_rad_s", "barrier_rad_s"):
-            if is_number(getattr(self, name)) and not getattr(self, name) > 0:
-                raise ValueError(f"dsc.{name} must be > 0 (got {getattr(self, name)!r})")
+        require_positive(self, ("e1_scale_n", "filter_time_s", "e2_scale_rad_s",
+                                "barrier_rad_s"), "dsc.")
 
 
 STEP1_SPLITS = ("paper", "follow")

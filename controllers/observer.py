@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import DesignModel, is_number
+from controllers.base import DesignModel, require_positive
 from controllers.lmi import observer_matrix, satisfies
 from controllers.rbf import RBF_UNITS, GaussianRBF
 
@@ -72,13 +72,9 @@ class ObserverGains:
     indicator_deadband: float = 0.0                    # rad/s^2, see the module docstring
 
     def __post_init__(self) -> None:
-        # divisors of the observer (a zero would fail at the design or inside the run)
-        for name in ("p_x", "speed_scale_rad_s"):
-            if is_number(getattr(self, name)) and not getattr(self, name) > 0:
-                raise ValueError(f"observer.{name} must be > 0 (got {getattr(self, name)!r})")
-        if is_number(self.indicator_time_s) and not self.indicator_time_s >= 0:
-            raise ValueError(f"observer.indicator_time_s must be >= 0 (0: the paper's pure "
-                             f"integral; got {self.indicator_time_s!r})")
+        require_positive(self, ("p_x", "speed_scale_rad_s"), "observer.")
+        # 0: the paper's pure integral
+        require_positive(self, ("indicator_time_s",), "observer.", zero_ok=True)
 
 
 class FaultObserver:

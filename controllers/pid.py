@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import DesignModel, Measurements, is_number
+from controllers.base import DesignModel, Measurements, require_positive
 
 
 @dataclass(frozen=True)
@@ -28,9 +28,7 @@ class PidGains:
 
     def __post_init__(self) -> None:
         # the filter's divisor T_f + T_s (a negative T_f is no filter)
-        if is_number(self.derivative_filter_s) and not self.derivative_filter_s >= 0:
-            raise ValueError(f"derivative_filter_s must be >= 0 (got "
-                             f"{self.derivative_filter_s!r})")
+        require_positive(self, ("derivative_filter_s",), zero_ok=True)
 
 
 class PidControl:
