@@ -162,3 +162,107 @@ def test_modes_match_generalized_eigenproblem(lab):
     f_ref = np.sqrt(scipy.linalg.eigh(k, mass, eigvals_only=True)) / (2 * np.pi)
     assert len(f) == len(f_ref)
     np.testing.assert_allclose(f[:6], f_ref[:6], rtol=1e-2)
+
+
+def _two_body_link(c, same_tree, h=1e-4):
+    """A 3.6 kg mass hanging from a 1e6 N/m, c N s/m tendon link under a stiff servo-driven
+    100 kg body that accelerates upwards at 0.1 m/s^2 (MuJoCo's implicitfast): the link's
+    spring force minus m (g + a) once the start-up transient has died out."""
+    k, mass, a = 1e6, 3.6, 0.1
+    geom = 'type="sphere" size=".01" contype="0" conaffinity="0"'
+    drive = f'<joint name="drv" type="slide" axis="0 0 1"/><geom {geom} mass="100"/>'
+    hang = f'<joint name="skip" type="slide" axis="0 0 1"/><geom {geom} mass="{mass}"/>'
+    if same_tree:        # the hanging body a child of the driven one: one kinematic tree
+        bodies = f'<body>{drive}<body>{hang}</body></body>'
+        link = '<joint joint="skip" coef="-1"/>'
+    else:
+        bodies = f'<body>{drive}</body><body>{hang}</body>'
+        link = '<joint joint="drv" coef="1"/><joint joint="skip" coef="-1"/>'
+    m = mujoco.MjModel.from_xml_string(
+        f'<mujoco><option timestep="{h}" integrator="implicitfast"/><worldbody>{bodies}'
+        f'</worldbody><tendon><fixed name="link" stiffness="{k}" damping="{c}" '
+        f'springlength="0">{link}</fixed></tendon><actuator><general joint="drv" '
+        'gainprm="1e7" biastype="affine" biasprm="0 -1e7 -1e5"/></actuator></mujoco>')
+    d = mujoco.MjData(m)
+    g = -m.opt.gravity[2]
+    d.qpos[:] = [0.0, -mass * g / k]
+    for _ in range(20000):                  # 2 s; the link's transient decays in ~10 ms
+        d.ctrl[0] = 0.5 * a * d.time ** 2 + 1e-2 * a * d.time     # angle + (kv/kp) speed
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    return k * d.ten_length[0] - mass * (g + a), c * a * h
+
+
+@pytest.mark.parametrize("c", [1e3, 1e4])
+def test_mujoco_drops_the_damping_between_kinematic_trees(c):
+    """What twin.plant.mujoco_plant.ACCURACY_CROSS_DAMPING bounds: MuJoCo's implicit step keeps
+    the damping matrix only where the mass matrix has entries (its documentation, Computation >
+    Integrators), so a damped element between two trees is implicit on each end alone: in
+    steady acceleration a its spring carries c a h more than the hanging body needs. In one
+    tree it carries exactly what it needs. (If MuJoCo changes this, the step rule can go.)"""
+    excess, cah = _two_body_link(c, same_tree=False)
+    assert excess == pytest.approx(cah, rel=1e-3)
+    excess, _ = _two_body_link(c, same_tree=True)
+    assert abs(excess) < 1e-6 * cah
+
+
+def test_timestep_bounds_the_damping_between_trees(lab):
+    """The default step keeps h max|v^T E v| / v^T M v <= ACCURACY_CROSS_DAMPING, E the damping
+    couplings between trees that MuJoCo's step drops; no preset is affected, a raised
+    load-cell damping shortens the step to the largest T_s/n that meets it."""
+    import scipy.linalg
+
+    from twin.plant.mujoco_plant import (
+        ACCURACY_CROSS_DAMPING,
+        ACCURACY_OMEGA_DT,
+        step_limits,
+        steps_for,
+    )
+
+    for p in PRESETS.values():
+        w, rate = step_limits(p)
+        assert rate * choose_timestep(p) < ACCURACY_CROSS_DAMPING
+        assert choose_timestep(p) == p.control_period_s / steps_for(w, p.control_period_s)
+    raised = lab.replace(link_damping_n_s_m=1000.0)
+    w, rate = step_limits(raised)
+    # independent: the two load-cell links alone, between the rope ends (the attachment and
+    # the consistent mass rho l / 3 of the one vertical segment's end, at the shortest rope)
+    # and the skip's slide and roll; their cross-tree couplings -c J_end J_skip
+    assert lab.rope_segments == 1
+    l_min = lab.vertical_rope_length_m - lab.hoist_distance_m
+    m_end = lab.attachment_mass_kg + lab.rope_linear_density_kg_m * l_min / 3
+    mass = np.diag([m_end, m_end, lab.skip_mass_kg, lab.skip_inertia_kg_m2])
+    dropped = np.zeros((4, 4))
+    for end, arm in ((0, lab.rope_spacing_m / 2), (1, -lab.rope_spacing_m / 2)):
+        skip = np.array([0.0, 0.0, -1.0, arm])
+        dropped[end, :] += raised.link_damping_n_s_m * skip
+        dropped[:, end] += raised.link_damping_n_s_m * skip
+    expected = np.abs(scipy.linalg.eigh(dropped, mass, eigvals_only=True)).max()
+    assert rate == pytest.approx(expected, rel=1e-6)
+    dt = choose_timestep(raised)
+    n = round(lab.control_period_s / dt)
+    assert rate * dt <= ACCURACY_CROSS_DAMPING + 1e-12 < rate * lab.control_period_s / (n - 1)
+    assert w * dt < ACCURACY_OMEGA_DT
+    assert choose_timestep(raised.replace(timestep_s=1e-4)) == 1e-4     # a user's step stands
+
+
+def test_damping_between_trees_beyond_the_step_budget_is_refused(lab, tmp_path, capsys):
+    """A damping between trees that would need more than MAX_STEPS_PER_SAMPLE physics steps a
+    sample is bad input naming the field, from the API and the CLI (exit 2, one line); the ODE
+    plant runs it, and so does the MuJoCo twin at a step the user sets."""
+    import twin
+    from twin.errors import BadInput
+    from twin.io.cli import main
+
+    heavy = lab.replace(link_damping_n_s_m=1e5)
+    with pytest.raises(BadInput, match="link_damping_n_s_m.*kinematic trees"):
+        twin.simulate(heavy, "none", duration_s=0.01)
+    assert twin.simulate(heavy, "none", duration_s=0.01, plant="ode").samples_done == 10
+    assert twin.simulate(heavy.replace(timestep_s=1e-5), "none", duration_s=0.01).samples_done == 10
+    scenario = tmp_path / "heavy.toml"
+    scenario.write_text('preset = "lab"\ncontroller = "none"\nduration = 0.01\n'
+                        '[plant_overrides]\nlink_damping_n_s_m = 1e5\n')
+    capsys.readouterr()
+    assert main(["run", "--scenario", str(scenario), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plant_overrides.link_damping_n_s_m" in err[0], err

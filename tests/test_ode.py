@@ -267,6 +267,23 @@ def test_ode_run_agrees_with_mujoco_twin(lab, controller):
     np.testing.assert_allclose(od.static_tension_n, mj.static_tension_n, rtol=1e-9)
 
 
+@pytest.mark.parametrize("override", [{"link_damping_n_s_m": 1000.0},
+                                      {"rope_damping_time_s": 1e-2}])
+def test_raised_damping_between_trees_agrees_with_ode(lab, override):
+    """Damping raised where an element joins two of MuJoCo's kinematic trees (the load-cell
+    links; the drum-end catenary segments), 1 s with brakes on while the hoist starts: the
+    automatic step (ACCURACY_CROSS_DAMPING) keeps the load cells within 1.5 % of the ODE's
+    tension range and the carriages within 1.5 % of theirs, as at the preset (0.8 %, 0.7 %).
+    At the preset's 0.1 ms step the link case read 10.5 % and 8.6 %."""
+    p = lab.replace(tension_noise_n=0.0, **override)
+    mj = simulate(p, NoControl(), duration_s=1.0)
+    od = simulate(p, NoControl(), duration_s=1.0, plant="ode")
+    assert mj.meta["timestep_s"] < lab.control_period_s / 10       # the rule shortened it
+    for field in ("tension_n", "carriage_m"):
+        x, y = getattr(mj, field), getattr(od, field)
+        assert np.abs(x - y).max() < 0.015 * np.ptp(y, axis=0).max(), field
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not HAS_DRIVETRAIN_FRICTION, reason="no drivetrain friction parameter")
 @pytest.mark.parametrize("controller", ["pid", "afsmc"])

@@ -32,6 +32,21 @@ from twin.plant.rope import check_stops, check_taut
 # the ODE's (docs/validation.md; the measurements at other steps: CHANGELOG.md).
 ACCURACY_OMEGA_DT = 0.25
 STABILITY_OMEGA_DT = 1.9    # semi-implicit Euler is stable for omega dt < 2; keep a 5 % margin
+# MuJoCo's implicit integrators keep only the part of the damping matrix D with the sparsity of
+# M (MuJoCo's documentation, Computation > Integrators: the restriction "will exclude damping in
+# tendons which connect bodies that are on different branches of the kinematic tree"). An
+# element joining two trees (the load-cell links, rope end to skip; the drum-end catenary
+# segments, drum to sheave chain; the EMA links, rotor to carriage) is then implicit only on
+# each tree's own block: the step integrates (M + h D_kept) a = f, whose error h (D - D_kept)
+# does not vanish in rigid motion, so while the hoist accelerates at a each end of such an
+# element carries a spurious force h c a (exactly that in a two-body model: tests/test_model.py).
+# The default step bounds that error relative to M in every motion (cross_tree_damping_rate):
+# h max|v^T (D - D_kept) v| / v^T M v <= ACCURACY_CROSS_DAMPING, set just above the largest a
+# preset reaches (lab 0.0073, deep shaft 0.0014), so no preset is affected and a raised damping
+# between trees is held near the accuracy the lab preset is validated at: lab link damping
+# 1000 N s/m read 10.5 % of the tension range from the ODE at the default 0.1 ms step, 1.0 % at
+# the rule's 9.5 us; 2 % at 0.02 (docs/validation.md).
+ACCURACY_CROSS_DAMPING = 0.01
 SENSORS_PER_SIDE = 8        # order as written by mjcf.build_xml
 
 
@@ -79,14 +94,45 @@ def stiffness_and_mass(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (k + k.T), mass
 
 
+def cross_tree_damping_rate(m: mujoco.MjModel, mass: np.ndarray) -> float:
+    """max |v^T E v| / v^T M v over all motions v, 1/s, for E = sum_e c_e (J_e^T J_e - its
+    blocks within one kinematic tree): the damping couplings MuJoCo's implicit step drops, of
+    every damped element e (a fixed tendon's damping, and the velocity term of an
+    affine-bias actuator on it, times gear^2) whose tendon spans more than one tree; ``mass``
+    the full mass matrix M. To first order in h the step integrates (M + h D_kept) a = f
+    instead of (M + h D) a = f; h times this rate is the largest relative error of that mass
+    matrix in any motion (ACCURACY_CROSS_DAMPING). For one element between two bodies it is
+    h c |J_a J_b| / sqrt(m_a m_b): a light rope end pulled by a heavy drum (the deep shaft's
+    catenary nodes) reads little, a load cell between a rope end and the skip reads much."""
+    c = np.array(m.tendon_damping, dtype=float).reshape(m.ntendon, -1).max(axis=1)
+    for a in range(m.nu):
+        if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_TENDON and \
+                m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE:
+            c[m.actuator_trnid[a, 0]] -= m.actuator_biasprm[a, 2] * m.actuator_gear[a, 0] ** 2
+    tree = m.dof_treeid
+    other_tree = tree[:, None] != tree[None, :]
+    dropped = np.zeros((m.nv, m.nv))
+    for t in np.flatnonzero(c > 0):
+        jac = np.zeros(m.nv)
+        for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t]):
+            if m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT:     # the twin's are all fixed
+                jac[m.jnt_dofadr[m.wrap_objid[w]]] += m.wrap_prm[w]
+        dropped += c[t] * np.outer(jac, jac) * other_tree
+    if not dropped.any():
+        return 0.0
+    return float(np.abs(scipy.linalg.eigh(dropped, mass, eigvals_only=True)).max())
+
+
 @functools.lru_cache(maxsize=32)
-def highest_frequency_rad_s(p: PlantParams, wound_m: float | None = None) -> float:
-    """omega_max of the undamped model (drum and rotors free), from K v = w^2 M v, at the
-    shortest vertical rope of the run, where segments are stiffest: ``wound_m`` of rope wound
-    onto the left compartment at most (the right one winds (1 + eps_r) as much), default the
-    parameter set's hoisting distance (its trapezoid). Cached per parameter set and wound
-    length: a run's checks and its plant ask for the same one. With end stops, they are
-    taken as engaged (an engaged stop only adds stiffness, so this bounds both cases)."""
+def step_limits(p: PlantParams, wound_m: float | None = None) -> tuple[float, float]:
+    """(omega_max rad/s, cross-tree damping rate 1/s) at the shortest vertical rope of the run,
+    where segments are stiffest and the rope ends lightest: ``wound_m`` of rope wound onto the
+    left compartment at most (the right one winds (1 + eps_r) as much), default the parameter
+    set's hoisting distance (its trapezoid). omega_max is the undamped model's (drum and rotors
+    free), from K v = w^2 M v; the rate is :func:`cross_damping_rate_s`'s. Cached per
+    parameter set and wound length: a run's checks and its plant ask for the same one. With
+    end stops, they are taken as engaged (an engaged stop only adds stiffness, so this bounds
+    both cases)."""
     wound = p.hoist_distance_m
     if wound_m is not None:
         wound = max(wound_m, wound_m * (1.0 + p.drum_radius_mismatch))
@@ -95,23 +141,48 @@ def highest_frequency_rad_s(p: PlantParams, wound_m: float | None = None) -> flo
     m = dispatch.compile_xml(build_xml(shortest, 1e-4, opts))
     k, mass = stiffness_and_mass(m)
     w2 = scipy.linalg.eigh(k, mass, eigvals_only=True)
-    return math.sqrt(max(w2.max(), 0.0))
+    return (math.sqrt(max(w2.max(), 0.0)),
+            cross_damping_rate_s(p, shortest.vertical_rope_length_m))
 
 
-def steps_for(w: float, ts: float) -> int:
-    """Physics steps per control period for omega_max ``w``: omega_max dt <= ACCURACY_OMEGA_DT."""
-    return max(1, math.ceil(w * ts / ACCURACY_OMEGA_DT))
+@functools.lru_cache(maxsize=64)
+def cross_damping_rate_s(p: PlantParams, vertical_m: float) -> float:
+    """:func:`cross_tree_damping_rate` of the run's model (built at the parameter set's
+    length, as a run builds it: its catenary keeps its segments) with both vertical ropes
+    ``vertical_m`` long (the shorter one's length for both: lighter rope ends, conservative)."""
+    plant = MujocoPlant(p, 1e-4)
+    plant.set_vertical_lengths(np.array([vertical_m, vertical_m]))
+    m, d = plant.model, plant.data
+    plant.forward()
+    mass = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, mass)
+    return cross_tree_damping_rate(m, mass)
+
+
+def highest_frequency_rad_s(p: PlantParams, wound_m: float | None = None) -> float:
+    """omega_max of the undamped model at the shortest rope of the run (:func:`step_limits`)."""
+    return step_limits(p, wound_m)[0]
+
+
+def steps_for(w: float, ts: float, cross_rate: float = 0.0) -> int:
+    """Physics steps per control period for omega_max ``w`` and cross-tree damping rate
+    ``cross_rate`` (:func:`step_limits`): omega_max dt <= ACCURACY_OMEGA_DT and
+    cross_rate dt <= ACCURACY_CROSS_DAMPING."""
+    return max(1, math.ceil(max(w * ts / ACCURACY_OMEGA_DT,
+                                cross_rate * ts / ACCURACY_CROSS_DAMPING)))
 
 
 def choose_timestep(p: PlantParams, field: str = "plant_overrides.timestep_s",
                     wound_m: float | None = None) -> float:
     """The physics step: the user's (refused if unstable) or the largest T_s/n with
-    omega_max dt <= ACCURACY_OMEGA_DT at the shortest rope of the run (``wound_m`` of rope
-    wound at most; default the parameter set's trapezoid). MuJoCo's implicit integrators are
-    explicit in stiffness, so the rope's highest segment frequency sets the limit."""
-    w = highest_frequency_rad_s(p, wound_m)
+    omega_max dt <= ACCURACY_OMEGA_DT and the cross-tree damping bound (ACCURACY_CROSS_DAMPING)
+    at the shortest rope of the run (``wound_m`` of rope wound at most; default the parameter
+    set's trapezoid). MuJoCo's implicit integrators are explicit in stiffness, so the rope's
+    highest segment frequency sets the limit, unless a damping that joins two kinematic trees
+    does. A user's step is taken as given where it is stable: its accuracy is theirs."""
+    w, cross = step_limits(p, wound_m)
     ts = p.control_period_s
-    auto = ts / steps_for(w, ts)
+    auto = ts / steps_for(w, ts, cross)
     if p.timestep_s <= 0:
         return auto
     if w * p.timestep_s >= STABILITY_OMEGA_DT:
@@ -166,18 +237,19 @@ ADAPTIVE_GRID = 12          # vertical lengths at which omega_max is computed fo
 
 
 def adaptive_steps(p: PlantParams, vertical_length: np.ndarray) -> list[int]:
-    """Physics steps per sample when the step follows the ropes' lengths: omega_max is
-    computed (:func:`highest_frequency_rad_s`) at ADAPTIVE_GRID lengths spaced geometrically
-    over the run's range of the shorter rope, and each sample takes the value at the next
-    shorter grid length (omega_max only grows as a rope shortens), so omega_max dt <=
-    ACCURACY_OMEGA_DT at every sample. A grid length is given to the left rope (a longer
-    right rope keeps its extra length; a shorter one is then shorter still: conservative)."""
+    """Physics steps per sample when the step follows the ropes' lengths: omega_max and the
+    cross-tree damping rate are computed (:func:`step_limits`) at ADAPTIVE_GRID lengths spaced
+    geometrically over the run's range of the shorter rope, and each sample takes the value at
+    the next shorter grid length (both only grow as a rope shortens: its segments get stiffer
+    and its rope end lighter), so both bounds of :func:`steps_for` hold at every sample. A grid
+    length is given to the left rope (a longer right rope keeps its extra length; a shorter one is
+    then shorter still: conservative)."""
     shortest = vertical_length.min(axis=1)
     lo, hi = float(shortest.min()), float(shortest.max())
     grid = np.array([lo]) if hi - lo < 1e-9 * hi else np.geomspace(lo, hi, ADAPTIVE_GRID)
     steps = np.array([steps_for(highest_frequency_rad_s(dataclasses.replace(
-        p, vertical_rope_length_m=float(g), hoist_distance_m=0.0)), p.control_period_s)
-        for g in grid])
+        p, vertical_rope_length_m=float(g), hoist_distance_m=0.0)), p.control_period_s,
+        cross_damping_rate_s(p, float(g))) for g in grid])
     idx = np.clip(np.searchsorted(grid, shortest, side="right") - 1, 0, len(grid) - 1)
     return steps[idx].tolist()
 

@@ -56,7 +56,8 @@ class PlantParams:
                                "the same segment length); N = 1 is exactly SPEC Sec. 2",
                             low=1, high=128)
     timestep_s: float = _f(0.0, "A: physics step; 0 = choose from the highest segment "
-                                "frequency (omega_max dt <= 0.25)",
+                                "frequency (omega_max dt <= 0.25) and the damping between "
+                                "MuJoCo's kinematic trees (docs/validation.md)",
                            low=1e-7, strict=False, high=0.1, zero=True)
     control_period_s: float = _f(1e-3, "P: the xPC target samples at 1 kHz",
                                  low=1e-4, strict=False, high=0.1)
@@ -189,7 +190,7 @@ class PlantParams:
     air_density_kg_m3: float = _f(1.2, "standard air; ~1.4 at 2 km depth (auto-compression)",
                                   high=3.0)
     adaptive_timestep: int = _i(0, "A: 1 = re-choose the MuJoCo step as the ropes' lengths "
-                                   "change (omega_max dt <= 0.25 at every sample); 0 = one "
+                                   "change (both bounds of timestep_s at every sample); 0 = one "
                                    "step for the shortest rope of the run", high=1)
     load_offset_m: float = _f(0.0, "A: e_k, lateral load offset toward the right rope",
                               low=-5.0, strict=False, high=5.0)

@@ -27,7 +27,12 @@ from controllers.base import Controller, check_controller
 from twin.errors import BadInput
 from twin.plant.base import Plant
 from twin.plant.faults import ACTUATORS, Fault, FaultSchedule
-from twin.plant.mujoco_plant import MujocoPlant, choose_timestep, highest_frequency_rad_s
+from twin.plant.mujoco_plant import (
+    MujocoPlant,
+    choose_timestep,
+    highest_frequency_rad_s,
+    steps_for,
+)
 from twin.plant.ode_plant import OdePlant
 from twin.plant.params import (
     FIELDS,
@@ -146,7 +151,19 @@ def check_model(p: PlantParams, plant: str, prefix: str = "params.",
     # The ODE integrates exactly (expm) while no Coulomb friction acts, whatever the stiffness;
     # with friction its adaptive solver must resolve the stiffest mode much like MuJoCo's step
     # (a deep-shaft set at 6000 MuJoCo steps per period ran ~1 s of wall time per sample).
+    # The cross-tree damping bound is MuJoCo's alone.
     adaptive = p.guide_friction_n > 0 or p.drivetrain_friction_n_m > 0
+    stiff = steps if p.timestep_s > 0 else steps_for(w, p.control_period_s)
+    if plant == "mujoco" and steps > MAX_STEPS_PER_SAMPLE and steps > stiff:
+        raise BadInput(field, f"the damping of the elements joining MuJoCo's kinematic trees "
+                              f"(load-cell links, drum-end catenary segments, EMA links) "
+                              f"needs a physics step of {dt:.3g} s, {steps} steps per "
+                              f"{p.control_period_s:g} s control period (at most "
+                              f"{MAX_STEPS_PER_SAMPLE}; docs/validation.md): lower "
+                              "link_damping_n_s_m, rope_damping_time_s or ema_damping_n_s_m, "
+                              "set timestep_s, or run the ODE plant")
+    if plant != "mujoco":
+        steps = stiff
     if steps > MAX_STEPS_PER_SAMPLE and (plant == "mujoco" or adaptive):
         what = (f"needs a physics step of {dt:.3g} s, {steps} steps per" if plant == "mujoco"
                 else f"would need ~{steps} steps of the ODE's adaptive solver (Coulomb "
