@@ -184,7 +184,7 @@
     <body name="skip" pos="0 0 0">
       <site name="right_rope_skip_site" pos="0.29999999999999999 0 0" size="0.0089999999999999993" rgba="1 0.5 0.05 1"/>
       <site name="left_rope_skip_site" pos="-0.29999999999999999 0 0" size="0.0089999999999999993" rgba="0.12 0.47 0.71 1"/>
-      <joint name="skip_slide" ref="-3.360389564369362" type="slide" axis="0 0 1" damping="0" frictionloss="0"/>
+      <joint name="skip_slide" ref="-3.360389564369362" type="slide" axis="0 0 1" damping="0" frictionloss="0" solreffriction="0.00033333333333333332 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <joint name="skip_roll" ref="-4.0384928392804352e-20" type="hinge" axis="0 -1 0" stiffness="36000000" damping="300000"/>
       <inertial pos="0 0 0" mass="25000" diaginertia="480000 480000 480000"/>
       <geom name="skip_body" type="box" material="skip" pos="0 0 -0.54000000000000004" size="0.54000000000000004 0.29999999999999999 0.54000000000000004"/>

@@ -64,7 +64,7 @@
     <body name="skip" pos="0 0 0">
       <site name="right_rope_skip_site" pos="0.10000000000000001 0 0" size="0.0030000000000000001" rgba="1 0.5 0.05 1"/>
       <site name="left_rope_skip_site" pos="-0.10000000000000001 0 0" size="0.0030000000000000001" rgba="0.12 0.47 0.71 1"/>
-      <joint name="skip_slide" ref="-0.00011311944214382323" type="slide" axis="0 0 1" damping="2" frictionloss="0"/>
+      <joint name="skip_slide" ref="-0.00011311944214382323" type="slide" axis="0 0 1" damping="2" frictionloss="0" solreffriction="0.00020000000000000001 1" solimpfriction="0.99 0.999 0.001 0.5 2"/>
       <joint name="skip_roll" ref="-1.2152471001797934e-20" type="hinge" axis="0 -1 0" stiffness="500" damping="1"/>
       <inertial pos="0 0 0" mass="3.6200000000000001" diaginertia="0.039 0.039 0.039"/>
       <geom name="skip_body" type="box" material="skip" pos="0 0 -0.18000000000000002" size="0.18000000000000002 0.10000000000000001 0.18000000000000002"/>

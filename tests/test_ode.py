@@ -341,3 +341,15 @@ def test_cli_run_plant_ode(tmp_path, capsys):
     assert summary["plant"] == "ode" and summary["samples"] == 500
     weight = PRESETS["lab"].skip_mass_kg * PRESETS["lab"].gravity_m_s2
     assert sum(summary["static_tension_n"]) == pytest.approx(weight, rel=1e-12)
+
+
+@pytest.mark.parametrize("friction_n", [2.0, 35.0])
+def test_guide_coulomb_friction_at_breakaway_agrees_with_ode(lab, friction_n):
+    """Coulomb friction on the skip's guides (below and near its weight share of what the
+    hoist start adds), brakes on, 1.5 s from rest through the hoisting start: the load cells
+    within 1 % of the ODE's tension range (measured 0.54 % and 0.16 %). With MuJoCo's default
+    soft friction constraint the skip crept at breakaway: 7.0 % and 56 %."""
+    p = lab.replace(tension_noise_n=0.0, guide_friction_n=friction_n)
+    mj = simulate(p, NoControl(), duration_s=1.5)
+    od = simulate(p, NoControl(), duration_s=1.5, plant="ode")
+    assert np.abs(mj.tension_n - od.tension_n).max() < 0.01 * np.ptp(od.tension_n, axis=0).max()

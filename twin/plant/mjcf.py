@@ -140,6 +140,17 @@ def _tension_only(name: str, tendon: str, k: float, c: float, offset: float) -> 
             f'forcelimited="true" forcerange="0 {_g(TENSION_MAX_N)}" group="4"/>')
 
 
+def _stiff_friction(timestep_s: float) -> str:
+    """Coulomb friction (``frictionloss``) that sticks: MuJoCo's default friction constraint
+    (solref 0.02 s, solimp 0.9) lets a joint creep while it should stick, like a damper: the
+    light rotor like a ~0.04 N m s/rad one, and the skip on its guides lags its breakaway (lab,
+    brakes on, the hoisting start, guide friction 2 / 10 / 35 N: load cells 7.0 / 27 / 56 % of
+    their range from the ODE plant). A stiff constraint (time constant 2 dt, impedance
+    0.99-0.999) makes both hold: 0.54 / 0.31 / 0.16 % (measured against the ODE plant)."""
+    return (f'solreffriction="{_g(2 * timestep_s)} 1" '
+            'solimpfriction="0.99 0.999 0.001 0.5 2"')
+
+
 def _fixed(name: str, combo: Combo, attrs: str = "") -> str:
     joints = "".join(f'<joint joint="{j}" coef="{_g(c)}"/>' for j, c in combo.items())
     return f'    <fixed name="{name}" {attrs}>{joints}</fixed>'
@@ -249,15 +260,10 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
         L.append(f'    <body name="{side}_rotor" pos="{_g(x)} {_g(r_s)} '
                  f'{_g(h - 3.5 * r_s)}">')
         if not opts.rotors_held:
-            # Drivetrain Coulomb friction. MuJoCo's default friction constraint (solref 0.02 s,
-            # solimp 0.9) lets this light rotor creep like a ~0.04 N m s/rad damper while it
-            # should stick (measured against twin/ode.py); a stiff constraint (time constant
-            # 2 dt, impedance 0.99-0.999) makes it hold.
             L.append(f'      <joint name="{side}_rotor_hinge" type="hinge" axis="0 0 1" '
                      f'damping="{_g(p.motor_damping_n_m_s_rad)}" '
                      f'frictionloss="{_g(p.drivetrain_friction_n_m)}" '
-                     f'solreffriction="{_g(2 * timestep_s)} 1" '
-                     f'solimpfriction="0.99 0.999 0.001 0.5 2"/>')
+                     f'{_stiff_friction(timestep_s)}/>')
         L.append(f'      <inertial pos="0 0 0" mass="1" diaginertia="{_g(p.motor_inertia_kg_m2)} '
                  f'{_g(p.motor_inertia_kg_m2)} {_g(p.motor_inertia_kg_m2)}"/>')
         L.append(f'      <geom name="{side}_motor_can" type="cylinder" rgba="0.15 0.2 0.5 1" '
@@ -266,7 +272,8 @@ def build_xml(p: PlantParams, timestep_s: float, opts: BuildOptions = FREE,
     # skip: its own tree, vertical slide then roll about -y (phi > 0 raises the right rope)
     L.append('    <body name="skip" pos="0 0 0">')
     L.append(f'      <joint name="skip_slide" type="slide" axis="0 0 1" '
-             f'damping="{_g(p.guide_viscous_n_s_m)}" frictionloss="{_g(p.guide_friction_n)}"/>')
+             f'damping="{_g(p.guide_viscous_n_s_m)}" frictionloss="{_g(p.guide_friction_n)}" '
+             f'{_stiff_friction(timestep_s)}/>')
     L.append(f'      <joint name="skip_roll" type="hinge" axis="0 -1 0" '
              f'stiffness="{_g(p.guide_stiffness_n_m_rad)}" '
              f'damping="{_g(p.guide_damping_n_m_s_rad)}"/>')
