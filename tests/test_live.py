@@ -384,3 +384,29 @@ def test_live_only_one_target(capsys):
     with pytest.raises(SystemExit) as e:
         main(["run", "--spawn", "--stdout"])
     assert e.value.code == 2
+
+
+def test_table2_marks_a_run_whose_view_missed_its_end():
+    """A live view whose final flush failed (the viewer gone) marks its run, so that table2
+    exits 1 after writing its outputs, as run does; the others stay unmarked."""
+    from twin.studies import table2
+
+    class Hook:
+        delivery_error = None
+
+        def __init__(self, lost: bool) -> None:
+            self.lost = lost
+
+        def __call__(self, r, k0, k1) -> None:
+            if k1 >= r.samples and self.lost:
+                self.delivery_error = "transport closed"
+
+    class Live:
+        def hook(self, name, condition):
+            return Hook(lost=(name, condition) == ("pid", 3))
+
+    _, runs = table2.run_table2(duration_s=0.01, workers=0, live=Live())
+    assert table2.delivery_errors(runs) == ["transport closed"]
+    assert [key for key, r in runs.items() if "live_delivery_error" in r.meta] == [(3, "pid")]
+    _, runs = table2.run_table2(duration_s=0.01, workers=0)
+    assert table2.delivery_errors(runs) == []

@@ -521,7 +521,7 @@ def cmd_table2(args: argparse.Namespace) -> int:
         print(md, file=sys.stderr if args.stdout else sys.stdout)
     if server is not None:
         server.wait_and_stop()
-    return 0
+    return 1 if table2.delivery_errors(runs) else 0      # each failure said by its view
 
 
 def _table2_live(target: viewer.Target, seed: int):

@@ -36,8 +36,19 @@ def _one(args: tuple[str, int, int, float, Any]) -> Rollout:
     name, condition, seed, duration, live = args
     p = PRESETS["lab"]
     hook = live.hook(name, condition) if live is not None else None
-    return run(p, make_controller(name, p), condition_faults(condition, duration), duration,
-               seed, meta={"condition": condition}, on_chunk=hook)
+    r = run(p, make_controller(name, p), condition_faults(condition, duration), duration,
+            seed, meta={"condition": condition}, on_chunk=hook)
+    error = getattr(hook, "delivery_error", None)
+    if error:         # the view missed the run's end (said on stderr, in the worker)
+        r.meta["live_delivery_error"] = error
+    return r
+
+
+def delivery_errors(runs: dict[tuple[int, str], Rollout]) -> list[str]:
+    """The live view's final flush failures of :func:`run_table2`'s runs (with ``live``):
+    ``table2`` then exits 1 after writing its other outputs, as ``run`` does."""
+    return [r.meta["live_delivery_error"] for r in runs.values()
+            if r.meta.get("live_delivery_error")]
 
 
 def run_table2(seed: int = 0, duration_s: float = 12.0, workers: int = 2,
