@@ -129,7 +129,7 @@ def step_limits(p: PlantParams, wound_m: float | None = None) -> tuple[float, fl
     where segments are stiffest and the rope ends lightest: ``wound_m`` of rope wound onto the
     left compartment at most (the right one winds (1 + eps_r) as much), default the parameter
     set's hoisting distance (its trapezoid). omega_max is the undamped model's (drum and rotors
-    free), from K v = w^2 M v; the rate is :func:`cross_damping_rate_s`'s. Cached per
+    free), from K v = w^2 M v; the rate is :func:`cross_damping_rates_s`'s. Cached per
     parameter set and wound length: a run's checks and its plant ask for the same one. With
     end stops, they are taken as engaged (an engaged stop only adds stiffness, so this bounds
     both cases)."""
@@ -142,21 +142,25 @@ def step_limits(p: PlantParams, wound_m: float | None = None) -> tuple[float, fl
     k, mass = stiffness_and_mass(m)
     w2 = scipy.linalg.eigh(k, mass, eigvals_only=True)
     return (math.sqrt(max(w2.max(), 0.0)),
-            cross_damping_rate_s(p, shortest.vertical_rope_length_m))
+            cross_damping_rates_s(p, (shortest.vertical_rope_length_m,))[0])
 
 
 @functools.lru_cache(maxsize=64)
-def cross_damping_rate_s(p: PlantParams, vertical_m: float) -> float:
+def cross_damping_rates_s(p: PlantParams, vertical_m: tuple[float, ...]) -> tuple[float, ...]:
     """:func:`cross_tree_damping_rate` of the run's model (built at the parameter set's
-    length, as a run builds it: its catenary keeps its segments) with both vertical ropes
-    ``vertical_m`` long (the shorter one's length for both: lighter rope ends, conservative)."""
+    length, as a run builds it: its catenary keeps its segments) with both vertical ropes at
+    each length of ``vertical_m`` (the shorter one's length for both: lighter rope ends,
+    conservative). One model for all the lengths: a deep-shaft run asks for its adaptive grid."""
     plant = MujocoPlant(p, 1e-4)
-    plant.set_vertical_lengths(np.array([vertical_m, vertical_m]))
     m, d = plant.model, plant.data
-    plant.forward()
     mass = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, mass)
-    return cross_tree_damping_rate(m, mass)
+    rates = []
+    for length in vertical_m:
+        plant.set_vertical_lengths(np.array([length, length]))
+        plant.forward()
+        mujoco.mj_fullM(m, d, mass)
+        rates.append(cross_tree_damping_rate(m, mass))
+    return tuple(rates)
 
 
 def highest_frequency_rad_s(p: PlantParams, wound_m: float | None = None) -> float:
@@ -247,9 +251,10 @@ def adaptive_steps(p: PlantParams, vertical_length: np.ndarray) -> list[int]:
     shortest = vertical_length.min(axis=1)
     lo, hi = float(shortest.min()), float(shortest.max())
     grid = np.array([lo]) if hi - lo < 1e-9 * hi else np.geomspace(lo, hi, ADAPTIVE_GRID)
+    cross = cross_damping_rates_s(p, tuple(float(g) for g in grid))
     steps = np.array([steps_for(highest_frequency_rad_s(dataclasses.replace(
-        p, vertical_rope_length_m=float(g), hoist_distance_m=0.0)), p.control_period_s,
-        cross_damping_rate_s(p, float(g))) for g in grid])
+        p, vertical_rope_length_m=float(g), hoist_distance_m=0.0)), p.control_period_s, r)
+        for g, r in zip(grid, cross, strict=True)])
     idx = np.clip(np.searchsorted(grid, shortest, side="right") - 1, 0, len(grid) - 1)
     return steps[idx].tolist()
 
