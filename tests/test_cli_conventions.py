@@ -143,3 +143,25 @@ def test_bench_bad_duration_exits_2_before_any_run(capsys, duration):
     assert main(["bench", "-q", "--duration", duration]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("hoist-twin bench: --duration:")
+
+
+def test_mujoco_warnings_leave_no_log_file_in_the_working_directory(tmp_path, monkeypatch,
+                                                                      capfd):
+    """The command line routes MuJoCo's warnings to one stderr line: MuJoCo's own handler
+    would also append them to MUJOCO_LOG.TXT in the working directory."""
+    monkeypatch.chdir(tmp_path)
+    saved = mujoco.get_mju_user_warning()
+    try:
+        assert main(["params", "--json", str(tmp_path / "p.json")]) == 0
+        m = mujoco.MjModel.from_xml_string(
+            '<mujoco><option timestep="0.1"/><worldbody><body><joint type="slide" '
+            'stiffness="1e12"/><geom size=".1" mass="1e-6"/></body></worldbody></mujoco>')
+        d = mujoco.MjData(m)
+        d.qpos[0] = 1.0
+        mujoco.mj_step(m, d, nstep=20)                    # blows up: a bad-acceleration warning
+        assert d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+    finally:
+        mujoco.set_mju_user_warning(saved)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    err = capfd.readouterr().err
+    assert "hoist-twin: MuJoCo: " in err and "Nan, Inf or huge value in QACC" in err

@@ -14,6 +14,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, NoReturn
 
+import mujoco
 from tqdm import tqdm
 
 from controllers import registry
@@ -1023,8 +1024,18 @@ COMMANDS = {"run": cmd_run, "params": cmd_params, "export-mjcf": cmd_export,
             "tune": cmd_tune, "table2": cmd_table2, "campaign": cmd_campaign}
 
 
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings as one line on stderr. Its default handler also appends them to
+    MUJOCO_LOG.TXT in the working directory, a file the user did not ask for; the twin's own
+    checks (the divergence test, the bad-acceleration counter) still raise the run's error."""
+    print(f"hoist-twin: MuJoCo: {message.strip()}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    # process-wide, so the command line's alone (a library user keeps MuJoCo's default);
+    # forked workers inherit it
+    mujoco.set_mju_user_warning(_mujoco_warning)
     try:
         check_outputs(args)
         return COMMANDS[args.command](args)
