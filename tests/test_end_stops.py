@@ -99,6 +99,11 @@ def test_a_stroke_inside_the_static_displacement_is_refused(lab, tmp_path, capsy
         MujocoPlant.from_params(tight).solve_equilibrium()
     with pytest.raises(BadInput, match="carriage_stroke_m"):
         OdePlant(tight).solve_equilibrium()
+    # the displacement the message names is the one with the stops free, also when stiff
+    # stops would have pushed the MJCF's polishing pass elsewhere (it named 0.014 m)
+    for plant in (MujocoPlant.from_params, OdePlant):
+        with pytest.raises(BadInput, match=r"static displacement 2\.92\d*e-05 m"):
+            plant(tight.replace(end_stop_stiffness_n_m=1e9)).solve_equilibrium()
     scenario = tmp_path / "tight.toml"
     scenario.write_text('preset = "lab"\ncontroller = "pid"\nduration = 0.1\n'
                         '[plant_overrides]\ncarriage_stroke_m = 1e-6\n')

@@ -403,18 +403,20 @@ class MujocoPlant:
             d.qvel[:] = 0.0
             d.act[:] = 0.0
             d.ctrl[:] = 0.0
-            for _ in range(2):     # the second pass only polishes round-off
+            for i in range(2):     # the second pass only polishes round-off
                 self.forward()
                 f = d.qfrc_smooth[free].copy()
                 d.qpos[free] += np.linalg.solve(k[np.ix_(free, free)], f)
+                if i == 0:         # K has the stops free: beyond them, the polish is not one
+                    carriages = d.qpos[self.carriage_qpos].copy()
             self.forward()
             resid = d.qfrc_smooth.copy()
             forces = d.actuator_force[self.rope_forces].copy()
         finally:
             m.dof_frictionloss[:] = saved
             m.actuator_forcelimited[:] = limited
+        check_stops(self.p, carriages)
         check_taut(self.p, forces)
-        check_stops(self.p, d.qpos[self.carriage_qpos])
         drum_torque = 0.0
         if self.has_drum:
             drum_torque = -resid[self.drum_dof]
