@@ -353,3 +353,16 @@ def test_guide_coulomb_friction_at_breakaway_agrees_with_ode(lab, friction_n):
     mj = simulate(p, NoControl(), duration_s=1.5)
     od = simulate(p, NoControl(), duration_s=1.5, plant="ode")
     assert np.abs(mj.tension_n - od.tension_n).max() < 0.01 * np.ptp(od.tension_n, axis=0).max()
+
+
+@pytest.mark.parametrize("brake", [1.0, 10.0])
+def test_a_weak_brake_keeps_the_drivetrain_friction_in_both_plants(lab, brake):
+    """Brake damping at the low end of its range: the brake no longer holds the rotors within
+    the friction law's resolution, so the ODE keeps the braked rotors' Coulomb friction, as
+    the MJCF does (brakes on, no control, 1 s): the carriages within 2 % of their range
+    (measured 1.06 % and 0.95 %; 40 % and 3.9 % with the friction left out)."""
+    p = lab.replace(tension_noise_n=0.0, brake_damping_n_m_s_rad=brake)
+    assert not ode.OdePlant(p).brake_holds and ode.OdePlant(lab).brake_holds
+    mj = simulate(p, NoControl(), duration_s=1.0)
+    od = simulate(p, NoControl(), duration_s=1.0, plant="ode")
+    assert np.abs(mj.carriage_m - od.carriage_m).max() < 0.02 * np.ptp(od.carriage_m, axis=0).max()

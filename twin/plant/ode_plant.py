@@ -19,7 +19,7 @@ rotors) is the smooth law ``F tanh(v / v_eps)``: at the skip ``v_eps = 1e-6
 hoist_speed_m_s``; at the rotors ``v_eps = F / (ROTOR_FRICTION_RATE J_hs)``, the same arrest
 rate on every preset, set against the MJCF at a converged step in the regime a friction
 closed loop lives in (validate case f; the measurements behind it are in CHANGELOG.md). A
-braked rotor's friction is left out (:meth:`OdePlant.active_friction`).
+braked rotor's friction is left out where the brake holds it (:meth:`OdePlant.active_friction`).
 
 Ropes are tension-only (``twin.plant.rope``): each segment and load-cell link carries
 max(0, k (e - o) + c e'), the same law as the MJCF's clamped force elements; the right rope's
@@ -459,6 +459,8 @@ class OdePlant:
         if drivetrain > 0:
             eps = drivetrain / (ROTOR_FRICTION_RATE * p.motor_inertia_kg_m2)
             self.coulomb += [(r, drivetrain, eps, i) for i, r in enumerate(mo.rotor)]
+        # the brake holds the rotors within the friction law's resolution (active_friction)
+        self.brake_holds = p.brake_damping_n_m_s_rad >= ROTOR_FRICTION_RATE * p.motor_inertia_kg_m2
         if method != "auto" and method not in METHODS:
             raise BadInput("method", f"must be one of auto, {', '.join(METHODS)} "
                                      f"(got {method!r})")
@@ -768,10 +770,17 @@ class OdePlant:
         return atol
 
     def active_friction(self) -> list[tuple[int, float, float, int | None]]:
-        """The Coulomb terms acting over this interval: a braked rotor's drivetrain friction
-        is left out (the brake holds the rotor to a creep of torque/brake ~1e-7 rad/s on the
-        lab rig, where F tanh(v/v_eps) would be ~1e-4 F)."""
-        return [c for c in self.coulomb if c[3] is None or not self.brakes[c[3]]]
+        """The Coulomb terms acting over this interval. A braked rotor's drivetrain friction
+        is left out where the brake holds it within the friction law's own resolution: when
+        brake >= F / v_eps = ROTOR_FRICTION_RATE J_hs, the rotor's speed under the friction
+        torque, F / brake, is below v_eps, where F tanh(v / v_eps) is a viscous term no larger
+        than the brake's (lab rig: the brake 1250 times it, creep torque/brake ~1e-7 rad/s;
+        deep shaft 10 times). A weaker brake lets the rotor creep at F / brake and more, and
+        the MJCF's friction (a constraint, kept while braked) acts: so does this one. Measured
+        at lab brake damping 1 N m s/rad, no control: the carriages 40 % of their range from
+        the MJCF with the friction left out, 1.1 % with it (``tests/test_ode.py``)."""
+        return [c for c in self.coulomb
+                if c[3] is None or not self.brakes[c[3]] or not self.brake_holds]
 
     def interval_method(self) -> str:
         """The propagator for this interval. ``auto``: ``expm`` while no Coulomb term acts,
