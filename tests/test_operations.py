@@ -436,3 +436,17 @@ def test_every_shipped_scenario_runs_its_first_samples(path):
     d.pop("condition", None)
     r = Scenario.from_dict(d).simulate()
     assert r.samples_done == 20 and np.all(np.isfinite(r.tension_n))
+
+
+def test_a_strong_rolling_resistance_does_not_chatter(lab):
+    """The guide law is held over each period; its tanh width is at least F T_s / m_k so that
+    it cannot overshoot (GUIDE_ROLLING_SPEED_M_S alone gave the lab's skip a loop gain of 8 at
+    300 N: it shook at rest and the plants parted by 36 % of the tension range). At rest
+    before the hoist starts the skip stays still, and the two plants agree through the start."""
+    p = lab.replace(tension_noise_n=0.0, guide_rolling_n=300.0)
+    start = round(p.hoist_start_s / p.control_period_s)
+    mj = twin.simulate(p, "none", duration_s=1.0)
+    od = twin.simulate(p, "none", duration_s=1.0, plant="ode")
+    for r in (mj, od):
+        assert np.ptp(r.skip_position_m[:start]) < 1e-9
+    assert np.abs(mj.tension_n - od.tension_n).max() < 0.01 * np.ptp(od.tension_n, axis=0).max()

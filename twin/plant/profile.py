@@ -520,11 +520,18 @@ def guide_law(p: PlantParams) -> Callable[[float], float] | None:
     """The guide force on the conveyance as a function of its speed (N, up positive):
     -(F_roll tanh(v / v0) + 1/2 rho_air C_d A v |v|), or None when both terms are off. It is
     evaluated at each sample instant and held over the period, in both plants: its time
-    constant, m_k / (rho_air C_d A |v|) ~ 3000 s on the deep shaft, dwarfs the 1 ms period."""
+    constant, m_k / (rho_air C_d A |v|) ~ 3000 s on the deep shaft, dwarfs the 1 ms period.
+
+    v0 is GUIDE_ROLLING_SPEED_M_S, or F_roll T_s / m_k where that is wider: held over a period,
+    the law feeds the skip's speed back with the gain F_roll T_s / (v0 m_k) per sample, and
+    above 1 it overshoots (above 2 it chatters: lab rig, 300 N, gain 8, the skip shook at
+    rest and the two plants parted by 36 % of the tension range). F_roll T_s / m_k is the
+    speed one period of full rolling resistance takes off the skip, the finest the sampled
+    law resolves (deep shaft: 6e-5 m/s, so v0 stays 1 cm/s there)."""
     roll, aero = p.guide_rolling_n, 0.5 * p.air_density_kg_m3 * p.skip_drag_area_m2
     if roll == 0 and aero == 0:
         return None
-    v0 = GUIDE_ROLLING_SPEED_M_S
+    v0 = max(GUIDE_ROLLING_SPEED_M_S, roll * p.control_period_s / p.skip_mass_kg)
 
     def force(v: float) -> float:
         return -(roll * math.tanh(v / v0) + aero * v * abs(v))
