@@ -277,6 +277,25 @@ def test_adaptive_step_follows_the_rope_length(deep):
         assert w * deep.control_period_s / n <= ACCURACY_OMEGA_DT + 1e-12
 
 
+def test_adaptive_step_also_bounds_the_damping_between_trees(deep):
+    """Load-cell damping 30 times the deep shaft's: the adaptive step meets the cross-tree
+    damping bound at every length (a rope end gets lighter as it shortens) and so takes more
+    steps than the omega rule alone would."""
+    from twin.plant.mujoco_plant import ACCURACY_CROSS_DAMPING, cross_damping_rates_s, steps_for
+
+    damped = deep.replace(link_damping_n_s_m=30 * deep.link_damping_n_s_m)
+    l_v = np.linspace(1500.0, 100.0, 50)[:, None] * np.ones(2)
+    steps = adaptive_steps(damped, l_v)
+    rates = cross_damping_rates_s(damped, tuple(float(x) for x in l_v[:, 0]))
+    assert all(r * damped.control_period_s / n <= ACCURACY_CROSS_DAMPING + 1e-12
+               for r, n in zip(rates, steps, strict=True))
+    assert rates[-1] > rates[0]                                   # lighter rope ends
+    omega_only = [steps_for(highest_frequency_rad_s(damped.replace(
+        vertical_rope_length_m=float(x), hoist_distance_m=0.0)), damped.control_period_s)
+        for x in l_v[::7, 0]]
+    assert all(n > m for n, m in zip(steps[::7], omega_only, strict=True))
+
+
 # ---------------------------------------------------------------- scenario and API
 BAD_OPS = [
     ('[profile]\nkind = "zigzag"\n', "profile.kind"),
