@@ -86,15 +86,17 @@ def test_preset_scale_search_on_the_lab_itself():
 
 
 def test_differential_evolution_spends_the_budget_and_never_returns_worse(tmp_path):
+    # the search's bookkeeping does not depend on the run length: 3 s runs, not the 12 s of
+    # the default objective, which made this the suite's second-longest test
+    spec = tuning.Objective("lab", (), "rms", duration_s=3.0)
     with ProcessPoolExecutor(max_workers=2) as ex:
-        res = tuning.tune("afodst", budget=16, executor=ex, method="de")
+        res = tuning.tune("afodst", budget=16, executor=ex, method="de", spec=spec)
     assert res["method"] == "de" and res["evaluations"] == 16     # 8 x (1 + 1 generation)
     assert res["objective_rms_n"] <= res["start_objective_rms_n"]
     g = with_point(tuning.base_gains("afodst"), res["tuned"])
     g = dataclasses.replace(g, indicator_ref=res["indicator_ref"], observer=dataclasses.replace(
         g.observer, indicator_deadband=res["indicator_deadband"]))
-    assert tuning.objective("afodst", g, tuning.PRESETS["lab"]) == pytest.approx(
-        res["objective_rms_n"], rel=1e-12)
+    assert spec("afodst", g) == pytest.approx(res["objective_rms_n"], rel=1e-12)
 
 
 SHORT_FAULT = tuning.FaultScenario(
