@@ -34,17 +34,18 @@ def test_nested_gain_paths():
 
 def test_tiny_budget_improves_on_the_starting_point(tmp_path):
     # AFODST: most of its box keeps the band under the gain margin (52 of 64 points with the
-    # stored tuning), so four points are enough to beat the hand design on this seed.
+    # stored tuning), so four points are enough to beat the hand design on this seed; on 3 s
+    # runs (the hoisting start) rather than the default objective's 12 s, for CI time
+    spec = tuning.Objective("lab", (), "rms", duration_s=3.0)
     with ProcessPoolExecutor(max_workers=2) as ex:
-        res = tuning.tune("afodst", budget=4, executor=ex)
+        res = tuning.tune("afodst", budget=4, executor=ex, spec=spec)
     assert math.isfinite(res["objective_rms_n"])
     assert res["objective_rms_n"] < res["start_objective_rms_n"]
     # the stored gains reproduce the scored objective
     out = tmp_path / "gains.json"
     tuning.save({"afodst": res}, "test", out)
     g = store.gains_from_file("afodst", out)
-    assert tuning.objective("afodst", g, tuning.PRESETS["lab"]) == pytest.approx(
-        res["objective_rms_n"], rel=1e-12)
+    assert spec("afodst", g) == pytest.approx(res["objective_rms_n"], rel=1e-12)
 
 
 def test_threads_do_not_share_the_control_callback():
