@@ -9,7 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.allocation import allocation
+from controllers import kernels
+from controllers.allocation import _AT_ZERO, _CENTRES, _MU_EQUAL, _RULES, SET_WIDTH, allocation
 from controllers.base import DesignModel, Measurements
 from controllers.dsc import DscGains, DynamicSurface
 from controllers.observer import FaultObserver, ObserverGains
@@ -74,7 +75,12 @@ class AfodstControl:
                       "efficiency_estimate": 2,
                       "speed_estimate": 2, "speed_reference": 2, "speed_tracking_error": 2}
 
-    def __init__(self, model: DesignModel, gains: AfodstGains | None = None):
+    def __init__(self, model: DesignModel, gains: AfodstGains | None = None,
+                 compiled: bool | None = None):
+        """``compiled``: step with the compiled form (``controllers.kernels``, the same
+        numbers ~10x faster; default: where numba is installed) or as Python
+        (:meth:`step_python`). The compiled form keeps its state in :attr:`state`: the
+        ``observer`` and ``dsc`` objects then hold the design only."""
         self.m = model
         self.g = g = gains or AfodstGains()
         w = np.array(g.lmi_w) if g.lmi_w is not None else None
@@ -84,14 +90,75 @@ class AfodstControl:
         self._weight_constants = (g.compensation, g.observer.indicator_deadband, self.dsc.b1,
                                   model.sample_period_s / g.efficiency_time_s,
                                   g.efficiency_floor)
-        self.telemetry: dict[str, float | np.ndarray] = {}
+        self._telemetry: dict[str, float | np.ndarray] = {}
+        self.compiled = kernels.COMPILED if compiled is None else bool(compiled)
+        self.constants = self._kernel_constants()
+        self.state = np.zeros(kernels.AFODST_STATE)
+        self.telemetry_buffer: np.ndarray | None = (np.zeros(kernels.AFODST_TELEMETRY)
+                                                    if self.compiled else None)
+        self.output = np.zeros(2)                # the compiled form's currents (reused)
         self.reset()
 
+    def fused_kind(self) -> str | None:
+        """"afodst" where the sampled loop may run this step compiled inside its own
+        compiled sample (twin.plant.fused): the compiled form, with this class's step."""
+        return "afodst" if (self.compiled and type(self).step is AfodstControl.step and
+                            "step" not in vars(self)) else None
+
+    def _kernel_constants(self) -> np.ndarray:
+        """The constants of the compiled step, ``kernels.AFODST_CONSTANTS`` order: the same
+        values the Python form unpacks."""
+        obs, dsc = self.observer, self.dsc
+        rscale, rk, centres = obs._rbf
+        r1s, r1k, r1c = dsc._rbf1
+        r2s, r2k, r2c = dsc._rbf2
+        k2 = dsc._k2
+        rule, band, b1, a, ef = self._weight_constants
+        values = (obs.m.sample_period_s, *obs._k, *obs._kw, *obs._zoh, rscale, rk, *centres,
+                  obs.g.indicator_time_s, obs.g.indicator_deadband,
+                  *dsc._k1, r1s, r1k, *r1c, 1.0 if dsc.follow else 0.0,
+                  dsc.g.common_mode_rate,
+                  *k2[:10], *k2[11:], r2s, r2k, *r2c,
+                  self.g.indicator_ref, kernels.RULE_CODES[rule], band, b1, a, ef,
+                  *STEP1_GATE_EFFICIENCY,
+                  *(v for row in _RULES for v in row), *_CENTRES, SET_WIDTH, *_AT_ZERO,
+                  _MU_EQUAL, 2.0)
+        assert len(values) == len(kernels.AFODST_CONSTANTS)
+        return np.array(values, dtype=float)
+
+    @property
+    def mu(self) -> float:
+        """The allocation's last left share (the compiled form's state, or the Python's)."""
+        return float(self.state[kernels.MU]) if self.compiled else self._mu
+
+    @property
+    def eta_hat(self) -> list[float]:
+        """The last estimated torque efficiency per EMA (see :meth:`_compensation_weights`)."""
+        return self.state[kernels.ETA:kernels.ETA + 2].tolist() if self.compiled \
+            else list(self._eta_hat)
+
+    @property
+    def telemetry(self) -> dict[str, float | np.ndarray]:
+        """The last step's telemetry (``telemetry_keys``)."""
+        b = self.telemetry_buffer
+        if b is None:
+            return self._telemetry
+        return {"fault_indicator": tuple(b[0:2].tolist()), "allocation_mu": float(b[2]),
+                "fault_estimate": b[3:5].tolist(), "efficiency_estimate": tuple(b[5:7].tolist()),
+                "speed_estimate": b[7:9].tolist(), "speed_reference": tuple(b[9:11].tolist()),
+                "speed_tracking_error": tuple(b[11:13].tolist())}
+
     def reset(self) -> None:
+        s = self.state
+        s[:] = 0.0
+        s[kernels.MU] = 0.5
+        s[kernels.ETA:kernels.ETA + 2] = 1.0
+        if self.telemetry_buffer is not None:
+            self.telemetry_buffer[:] = 0.0
         self.observer.reset()
         self.dsc.reset()
-        self.mu = 0.5
-        self.eta_hat = [1.0, 1.0]
+        self._mu = 0.5
+        self._eta_hat = [1.0, 1.0]
         self._eta_num = [0.0, 0.0]
         self._eta_den = [0.0, 0.0]
         self._u_prev: list[float] | None = None
@@ -134,11 +201,12 @@ class AfodstControl:
         if rule == "full":
             return 1.0, 1.0
         if rule == "share" or not band > 0:
-            s1, s2 = 2.0 * self.mu, 2.0 * (1.0 - self.mu)
+            s1, s2 = 2.0 * self._mu, 2.0 * (1.0 - self._mu)
             return (s1 if s1 < 1.0 else 1.0), (s2 if s2 < 1.0 else 1.0)   # min(1.0, s)
         u_prev = self._u_prev or current   # the current held over the last sample
         floor = band * band / b1
-        fault, nums, dens, eta_hat = self.observer.fault, self._eta_num, self._eta_den, self.eta_hat
+        fault, nums, dens = self.observer.fault, self._eta_num, self._eta_den
+        eta_hat = self._eta_hat
         weights = []
         for i in range(2):
             f = fault[i][1]
@@ -156,6 +224,15 @@ class AfodstControl:
         return weights[0], weights[1]
 
     def step(self, t: float, y: Measurements) -> np.ndarray:
+        if not self.compiled:
+            return self.step_python(t, y)
+        out = self.output
+        kernels.afodst_step(self.state, self.constants, Measurements.rows(y), out,
+                            self.telemetry_buffer)
+        return out
+
+    def step_python(self, t: float, y: Measurements) -> np.ndarray:
+        """The step as Python: the readable reference of the compiled form."""
         # scalar form: each measurement is converted to floats once (a numpy call on a
         # 2-vector costs ~1 us in the loop, where physics steps evict the caches)
         obs, dsc = self.observer, self.dsc
@@ -163,13 +240,13 @@ class AfodstControl:
         currents = y.current_a.tolist()
         obs.update_of(y.motor_angle_rad.tolist(), speeds, currents, forces)
         indicator = obs.indicator
-        self.mu = mu = allocation(indicator, self.g.indicator_ref)
+        self._mu = mu = allocation(indicator, self.g.indicator_ref)
         t1, t2 = y.tension_n.tolist()
         d_f = t1 - t2
         if not dsc.follow:
             dsc.virtual_speeds(d_f, y.carriage_velocity_m_s, mu)
         else:                     # the opt-in step-1 variant (dsc.py); gate: last sample's eta_hat
-            e1, e2 = self.eta_hat
+            e1, e2 = self._eta_hat
             lo, hi = STEP1_GATE_EFFICIENCY
             weakest = e1 if e1 < e2 else e2
             if weakest <= lo:
@@ -184,11 +261,11 @@ class AfodstControl:
         w1, w2 = self._weights_of(currents)
         u = dsc.currents_of(speeds, forces, [-w1 * f_hat[0], -w2 * f_hat[1]])
         zhat = obs.zhat
-        tel = self.telemetry
+        tel = self._telemetry
         tel["fault_indicator"] = tuple(indicator)          # snapshots: updated in place
         tel["allocation_mu"] = mu
         tel["fault_estimate"] = f_hat
-        tel["efficiency_estimate"] = tuple(self.eta_hat)
+        tel["efficiency_estimate"] = tuple(self._eta_hat)
         tel["speed_estimate"] = [zhat[0][1], zhat[1][1]]   # = obs.speed_estimate
         tel["speed_reference"] = tuple(dsc.zbar)
         tel["speed_tracking_error"] = tuple(dsc.e2)

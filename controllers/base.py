@@ -22,13 +22,22 @@ by exactly that current.
 
 Telemetry values are kept by reference and unpacked after the run, so a value must not be
 updated in place afterwards (store a copy or a tuple of a buffer the controller reuses).
+Alternatively a controller may hold ``telemetry_buffer``: one float64 array with the
+``telemetry_keys``' values side by side, in their order, refreshed in place by each step; the
+loop copies it into the record at every sample (cheaper than a dict of new values; the compiled
+AFODST does this).
+
+The built-in ``pid`` and ``afodst`` step in compiled form (``controllers/kernels.py``, numba;
+``compiled=False`` gives their Python form, the same numbers bit for bit), and on the MuJoCo
+plant the sampled loop runs that step inside its own compiled sample (``twin/plant/fused.py``)
+unless a subclass or the instance overrides ``step``.
 """
 
 from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass, fields
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
@@ -64,6 +73,10 @@ class Measurements:
     ema_force_n: np.ndarray          # F_ema(i), pushing the carriage up
     current_a: np.ndarray            # measured q-axis current i_q(i)
 
+    FIELDS: ClassVar[tuple[str, ...]] = (
+        "tension_n", "motor_angle_rad", "motor_speed_rad_s", "carriage_position_m",
+        "carriage_velocity_m_s", "ema_force_n", "current_a")
+
     @classmethod
     def zeros(cls) -> Measurements:
         return cls.view(np.zeros((len(fields(cls)), 2)))
@@ -71,7 +84,26 @@ class Measurements:
     @classmethod
     def view(cls, rows: np.ndarray) -> Measurements:
         """Fields as views of the rows of one (7, 2) array, in field order (fast refills)."""
-        return cls(*rows)
+        m = cls(*rows)
+        if isinstance(rows, np.ndarray) and rows.shape == (7, 2) and \
+                rows.dtype == np.float64 and rows.flags.c_contiguous:
+            m._backing = (rows, tuple(getattr(m, name) for name in cls.FIELDS))
+        return m
+
+    def rows(self) -> np.ndarray:
+        """The measurement as one (7, 2) array, field order: the array a :meth:`view` was
+        made of while its fields are still those rows, else a stacked float copy (also of
+        any object with these seven fields: ``Measurements.rows(y)``)."""
+        backing = getattr(self, "_backing", None)
+        if backing is not None:
+            rows, (a, b, c, d, e, f, g) = backing
+            if (self.tension_n is a and self.motor_angle_rad is b and
+                    self.motor_speed_rad_s is c and self.carriage_position_m is d and
+                    self.carriage_velocity_m_s is e and self.ema_force_n is f and
+                    self.current_a is g):
+                return rows
+        return np.stack([np.asarray(getattr(self, name), dtype=float).reshape(2)
+                         for name in self.FIELDS])
 
     def copy(self) -> Measurements:
         return Measurements(*(getattr(self, f.name).copy() for f in fields(self)))

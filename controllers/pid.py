@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers import kernels
 from controllers.base import DesignModel, Measurements, require_positive
 
 
@@ -36,7 +37,11 @@ class PidControl:
     brakes_on = False
     telemetry_keys: dict[str, int] = {}
 
-    def __init__(self, model: DesignModel, gains: PidGains | None = None):
+    def __init__(self, model: DesignModel, gains: PidGains | None = None,
+                 compiled: bool | None = None):
+        """``compiled``: step with the compiled form (``controllers.kernels``, the same
+        numbers; default: where numba is installed) or as Python (:meth:`step_python`). The
+        compiled form keeps its state in :attr:`state`."""
         self.m = model
         self.g = gains or PidGains()
         w = 2 * np.pi * self.g.speed_bandwidth_hz
@@ -48,9 +53,20 @@ class PidControl:
                    g.ki_tension, g.kd_tension, m.current_limit_a,
                    m.transmission_m_rad / m.torque_constant_n_m_a, self.kp_speed, self.ki_speed)
         self.telemetry: dict[str, float | np.ndarray] = {}
+        self.compiled = kernels.COMPILED if compiled is None else bool(compiled)
+        self.constants = np.array(self._k, dtype=float)
+        self.state = np.zeros(kernels.PID_STATE)
+        self.output = np.zeros(2)                # the compiled form's currents (reused)
         self.reset()
 
+    def fused_kind(self) -> str | None:
+        """"pid" where the sampled loop may run this step compiled inside its own compiled
+        sample (twin.plant.fused): the compiled form, with this class's step."""
+        return "pid" if (self.compiled and type(self).step is PidControl.step and
+                         "step" not in vars(self)) else None
+
     def reset(self) -> None:
+        self.state[:] = 0.0
         self.int_tension = 0.0
         self.prev_error: float | None = None
         self.d_filt = 0.0
@@ -58,6 +74,14 @@ class PidControl:
         self._out = np.zeros(2)
 
     def step(self, t: float, y: Measurements) -> np.ndarray:
+        if not self.compiled:
+            return self.step_python(t, y)
+        out = self.output
+        kernels.pid_step(self.state, self.constants, Measurements.rows(y), out)
+        return out
+
+    def step_python(self, t: float, y: Measurements) -> np.ndarray:
+        """The step as Python: the readable reference of the compiled form."""
         # Scalar floats: at two channels, numpy's per-call overhead would dominate (a numpy
         # call on a 2-vector or its elements costs ~1 us in the loop, so the tensions are
         # converted once).

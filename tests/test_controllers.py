@@ -190,8 +190,10 @@ def test_efficiency_estimate_recovers_the_torque_efficiency_from_the_residual(lo
     from controllers import AfodstGains
 
     g = AfodstGains(compensation="efficiency", efficiency_time_s=0.05, efficiency_floor=0.3)
+    # the Python form: its observer's fault estimate is set by hand below
     c = AfodstControl(MODEL, dc.replace(g, observer=dc.replace(g.observer,
-                                                               indicator_deadband=1e-6)))
+                                                               indicator_deadband=1e-6)),
+                      compiled=False)
     b1 = MODEL.torque_constant_n_m_a / MODEL.motor_inertia_kg_m2
     u = np.array([0.4, -0.7])
     for _ in range(2000):                       # 40 forgetting times
@@ -200,7 +202,8 @@ def test_efficiency_estimate_recovers_the_torque_efficiency_from_the_residual(lo
     assert c.eta_hat == pytest.approx([eta, eta], abs=1e-6)
     assert w == pytest.approx((min(1.0, eta / 0.3),) * 2, abs=1e-6)
     banded = AfodstControl(MODEL, dc.replace(g, observer=dc.replace(g.observer,
-                                                                    indicator_deadband=2500.0)))
+                                                                    indicator_deadband=2500.0)),
+                           compiled=False)
     for _ in range(500):
         banded.observer.fault = [[0.0, -2400.0], [0.0, 2400.0]]      # inside the band
         w = banded._compensation_weights(u)

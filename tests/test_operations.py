@@ -14,7 +14,7 @@ import twin
 from controllers import NoControl
 from twin.errors import BadInput
 from twin.io.scenario import Scenario
-from twin.plant import dispatch, rope
+from twin.plant import dispatch, kernels, rope
 from twin.plant.mujoco_plant import (
     ACCURACY_OMEGA_DT,
     MujocoPlant,
@@ -412,35 +412,44 @@ def test_every_shipped_scenario_passes_the_run_gate(path):
 
 @pytest.mark.parametrize("rope_m", [None, 100.0])
 def test_moving_tables_write_what_the_row_setters_write(lab, rope_m):
-    """The per-sample block copies of the moving drum (MujocoPlant.moving_tables) leave the
-    model bitwise as set_vertical_row + set_winding_row do: on the lab rig (one segment per
-    catenary: the drum-end elements next to the vertical ones) and on the deep shaft with a
-    100 m hanging rope (catenaries of several segments: offsets written by index)."""
+    """The per-sample writes of the moving drum (MujocoPlant.moving_tables, copied by
+    kernels.apply_rows) leave the model bitwise as set_vertical_row + set_winding_row do: on
+    the lab rig (one segment per catenary: the drum-end elements next to the vertical ones)
+    and on the deep shaft with a 100 m hanging rope (catenaries of several segments)."""
     if rope_m is None:
         p = lab
     else:
         p = twin.preset("deep-shaft", rope_segments=4, vertical_rope_length_m=rope_m)
     plant = MujocoPlant(p, 1e-4)
-    m = plant.model
+    m, d = plant.model, plant.data
     side_by_side = plant.cat_drum_force[1] == plant.cat_drum_force[0] + 1
     assert side_by_side == (rope_m is None)         # both layouts are exercised
     rng = np.random.default_rng(1)
     base = p.vertical_rope_length_m
     l_v = base * (1.0 - 0.5 * rng.random((5, 2)))
     delta = 0.01 * rng.standard_normal((5, 2))
-    writes = plant.moving_tables(l_v, delta)
+    tables = plant.moving_tables(l_v, delta)
     rows = plant.vertical_length_table(l_v)
     winding = plant.winding_table(delta)
+    drum, moving = rng.standard_normal(5), np.ones(5, dtype=bool)
     for k in range(5):
         plant.set_vertical_row(rows[k])
         plant.set_winding_row(winding[k])
         expect = (m.actuator_biasprm.copy(), m.tendon_armature.copy())
         plant.set_vertical_row(rows[(k + 1) % 5])    # other values, then the tables' row k
         plant.set_winding_row(winding[(k + 1) % 5])
-        for array, index, table in writes:
-            array[index] = table[k]
+        kernels.apply_rows(k, d.ctrl, int(plant.drum_servo), drum, moving,
+                           m.actuator_biasprm, m.tendon_armature, *tables)
         np.testing.assert_array_equal(m.actuator_biasprm, expect[0])
         np.testing.assert_array_equal(m.tendon_armature, expect[1])
+        assert d.ctrl[plant.drum_servo] == drum[k]
+        moving[k] = False                            # not moving: nothing but the drum
+        plant.set_vertical_row(rows[(k + 1) % 5])
+        before = (m.actuator_biasprm.copy(), m.tendon_armature.copy())
+        kernels.apply_rows(k, d.ctrl, int(plant.drum_servo), drum, moving,
+                           m.actuator_biasprm, m.tendon_armature, *tables)
+        np.testing.assert_array_equal(m.actuator_biasprm, before[0])
+        np.testing.assert_array_equal(m.tendon_armature, before[1])
 
 
 @pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "scenarios")

@@ -170,7 +170,6 @@ class Simulation:
         except SimulationFailed as e:
             e.rollout = loop.finish(strict=False)
             raise
-        loop.flush_rows()                # the sample's current commands into loop.u
         info = {"sample": k + 1, "time_s": (k + 1) * loop.period,
                 "currents_a": loop.u[k].copy(),
                 "fault_injected": loop.rec.fault_injected[k].copy()}

@@ -17,7 +17,7 @@ import scipy.linalg
 
 from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
-from twin.plant import dispatch, rope
+from twin.plant import dispatch, fused, kernels, rope
 from twin.plant.base import Equilibrium
 from twin.plant.export import viewer_xml
 from twin.plant.faults import FaultSchedule
@@ -319,7 +319,9 @@ class MujocoPlant:
         self.roll_qpos = m.jnt_qposadr[_id(m, T.mjOBJ_JOINT, "skip_roll")]
         self._ctrl = self.data.ctrl
         self.transmission = np.ones(2)           # f_af3 per side
-        self._ema_offset = False                 # the nut offset is non-zero (after a change)
+        # [the nut offset is non-zero (after a transmission change), the tension limit, the
+        # current limit, the sample whose rows open_sample wrote] (twin.plant.fused)
+        self._flags = np.zeros(4)
         self.ema_springlength = np.zeros(2)
         per_side = SENSORS_PER_SIDE if self.has_rotors else SENSORS_PER_SIDE - 2
         self._sd = self.data.sensordata[self.sensor0:self.sensor0 + 2 * per_side]
@@ -330,13 +332,11 @@ class MujocoPlant:
         self.meas = Measurements.view(self._buf)
         self._q_ids = (int(self.skip_qpos), int(self.roll_qpos),
                        int(self.drum_qpos) if self.has_drum else -1)
-        if self.has_rotors:
-            w = np.zeros((6, SENSORS_PER_SIDE))
-            w[0, 0], w[0, 1] = p.link_stiffness_n_m, p.link_damping_n_s_m
-            w[1, 4] = w[2, 5] = w[3, 6] = w[4, 7] = 1.0
-            w[5, 2], w[5, 3] = p.ema_stiffness_n_m, p.ema_damping_n_s_m
-            self._w = w
-            self._sd_t = self._sd.T
+        # the measurement's gains (kernels.measure): link, then EMA, stiffness and damping
+        self._kc = np.array([p.link_stiffness_n_m, p.link_damping_n_s_m, p.ema_stiffness_n_m,
+                             p.ema_damping_n_s_m])
+        self._open: tuple | None = None          # bind_records: the kernels' arguments
+        self._close: tuple | None = None
         self._vert = (_as_slice(self.vert_stretch), _as_slice(self.vert_mass))
         self._weight_bias = m.actuator_biasprm[_as_slice(self.vert_weight), 0]   # a view
         self._vert_bias = m.actuator_biasprm[_as_slice(self.vert_force), :3]     # a view
@@ -375,6 +375,15 @@ class MujocoPlant:
     @property
     def measurement_rows(self) -> np.ndarray:
         return self._buf
+
+    @property
+    def _ema_offset(self) -> bool:
+        """The nut offset is non-zero (after a transmission change)."""
+        return bool(self._flags[0] != 0.0)
+
+    @_ema_offset.setter
+    def _ema_offset(self, on: bool) -> None:
+        self._flags[0] = 1.0 if on else 0.0
 
     # ---------------------------------------------------------------- equilibrium
     def forward(self) -> None:
@@ -458,22 +467,79 @@ class MujocoPlant:
     def measure(self) -> Measurements:
         """Fill the (reused) measurement record from the sensors; see controllers.base.
         F_cn = max(0, k_cn stretch + c_cn rate) (the load cell: the link element's force);
-        F_ema = k_ema (stretch - offset) + c rate. As one small matmul: written in scalar
-        form (k s0 + c s1, ...) it costs ~4 us less a lab sample but is not bitwise the same
-        (numpy's matmul rounds differently, e.g. by fused multiply-adds: 2.2 % of random
-        inputs differ in the last bit, enough to move a 100 s deep-shaft run's results), so
-        the recorded results keep this form."""
-        buf = self._buf
-        np.matmul(self._w, self._sd_t, out=buf[:6])
-        tension = buf[0]
-        if tension[0] < 0.0:               # the links' clamp (scalar tests: ~10x cheaper
-            tension[0] = 0.0               # than a ufunc on two numbers)
-        if tension[1] < 0.0:
-            tension[1] = 0.0
-        if self._ema_offset:
-            buf[5] -= self.p.ema_stiffness_n_m * self.ema_springlength
-        buf[6] = self._act
+        F_ema = k_ema (stretch - offset) + c rate; in scalar form (``kernels.measure``)."""
+        kernels.measure(self._sd, self._kc, self._ema_offset, self.ema_springlength,
+                        self._act, self._buf)
         return self.meas
+
+    def bind_records(self, raw: np.ndarray, min_force: np.ndarray, u: np.ndarray,
+                     q: np.ndarray, frames: np.ndarray, frame_every: int, limit: float,
+                     telemetry: np.ndarray) -> None:
+        """The run's record arrays, which :meth:`open_sample` and :meth:`close_sample` fill
+        (see ``twin.plant.base.Plant``)."""
+        if not self.has_rotors:
+            raise ValueError("a sampled run needs the rotors free (BuildOptions)")
+        self._open = (self._sd, self._kc, self._buf, self._act, self._rope_force, limit, raw,
+                      min_force)
+        self._close = (self._ctrl, self.motor.astype(np.int64), self.data.qpos,
+                       np.array(self._q_ids, dtype=np.int64), u, q, frames, frame_every,
+                       telemetry)
+
+    def fuse(self, controller: object, current_limit: float,
+             telemetry: np.ndarray) -> tuple | None:
+        """The whole sample as one compiled call (``twin.plant.fused``) for a built-in
+        controller's compiled form (``controller.fused_kind()``), after :meth:`bind_records`:
+        ``(fn, P, D)``, ``fn(k, P, D) -> (status, smallest element force)``; None where it
+        does not apply (another controller, or numba missing)."""
+        kind = getattr(controller, "fused_kind", lambda: None)()
+        if not fused.COMPILED or kind not in fused.KINDS or self._open is None:
+            return None
+        sd, kc, buf, act, rope_force, limit, raw, min_force = self._open
+        ctrl, servo, drum, moving, bias, armature, tables = self._rows
+        _, motor, qpos, q_ids, u, q, frames, every, block = self._close
+        self._flags[fused.FLAG_LIMIT] = limit
+        self._flags[fused.FLAG_CURRENT_LIMIT] = current_limit
+        F = fused
+        arrays = {F.SD: sd, F.KC: kc, F.FLAGS: self._flags, F.SPRING: self.ema_springlength,
+                  F.ACT: act, F.BUF: buf, F.ROPE: rope_force, F.RAW: raw, F.MINF: min_force,
+                  F.CTRL: ctrl, F.DRUM: drum, F.MOVING: moving, F.BIAS: bias, F.ARM: armature,
+                  F.BE: tables.bias_entries, F.BT: tables.bias_table,
+                  F.AE: tables.armature_entries, F.AT: tables.armature_table, F.MOTOR: motor,
+                  F.QPOS: qpos, F.QIDS: q_ids, F.U: u, F.Q: q, F.FRAMES: frames,
+                  F.TEL: telemetry, F.BLOCK: block, F.STATE: controller.state,
+                  F.CONST: controller.constants, F.OUT: controller.output}
+        sizes = {F.D_N: len(raw), F.D_NROPE: len(rope_force), F.D_NU: len(ctrl),
+                 F.D_NBCOL: bias.shape[1], F.D_NTEN: len(armature),
+                 F.D_M: len(tables.bias_entries), F.D_A: len(tables.armature_entries),
+                 F.D_NQ: len(qpos), F.D_NF: len(frames), F.D_W: block.shape[1],
+                 F.D_EVERY: every, F.D_SERVO: servo, F.D_NS: len(controller.state),
+                 F.D_NC: len(controller.constants), F.D_KIND: F.KINDS[kind]}
+        if len(telemetry) != block.shape[1]:
+            return None
+        self._table = fused.Table(arrays, sizes)
+        return self._table.runner()
+
+    def open_sample(self, k: int) -> bool:
+        """Measure into :attr:`meas` and record sample ``k``'s measurement row and smallest
+        element force (kept as ``last_min_force``); False if a tension exceeds the limit.
+        Also writes the part of :meth:`apply` that changes at every sample (the drum's
+        reference, the moving ropes' values; in the same compiled call: the measurement has
+        been read, and the model values act from the sample's first step on)."""
+        sd, kc, buf, act, rope_force, limit, raw, min_force = self._open
+        ctrl, servo, drum, moving, bias, armature, tables = self._rows
+        ok, self.last_min_force = kernels.open_sample(
+            k, sd, kc, self._ema_offset, self.ema_springlength, act, buf, rope_force, limit,
+            raw, min_force, ctrl, servo, drum, moving, bias, armature, *tables)
+        self._flags[fused.FLAG_APPLIED] = k
+        return ok
+
+    def close_sample(self, k: int, a: float, b: float, ca: float, cb: float,
+                     telemetry: np.ndarray) -> None:
+        """Currents ``ca``, ``cb`` to the motors; record the commands ``a``, ``b``, the
+        positions and the ``telemetry`` row of sample ``k``."""
+        ctrl, motor, qpos, q_ids, u, q, frames, every, tel = self._close
+        kernels.close_sample(k, a, b, ca, cb, ctrl, motor, qpos, q_ids, u, q, frames, every,
+                             telemetry, tel)
 
     def sense(self) -> Measurements:
         """:meth:`measure` between periods: the position and velocity stages and their
@@ -557,43 +623,22 @@ class MujocoPlant:
         m.tendon_armature[mass] = row[4 * n2:5 * n2]
         self._weight_bias[:] = row[5 * n2:]
 
-    def moving_tables(self, l_v: np.ndarray, delta: np.ndarray) -> list[tuple]:
+    def moving_tables(self, l_v: np.ndarray, delta: np.ndarray) -> kernels.MovingRows:
         """What :meth:`set_vertical_row` and :meth:`set_winding_row` write for vertical
-        lengths ``l_v`` and wound extra rope ``delta`` (n, 2), as (model array, index,
-        table (n, ...)) triples, ``array[index] = table[k]`` at a moving sample: block copies
-        where the elements are adjacent (the nine writes of the two methods and the row
-        slicing cost ~10 us a moving sample, most of it the cold-cache cost of each numpy
-        call after ``mj_step``). The vertical segments' force-element bias [-k o, -k, -c] is
-        one block, and so are the drum-end catenary segments next to it when each catenary is
-        one segment (their stiffness and damping columns are copied unchanged); with longer
-        catenaries (a short hanging rope: more segments per span) their offsets are written
-        by index. The stretch and mass armatures are one block when adjacent; the weights."""
-        m, n2 = self.model, 2 * self._n
+        lengths ``l_v`` and wound extra rope ``delta`` (n, 2), as one table per model array
+        with the entries it writes (``kernels.write_moving_row`` copies row k at a moving
+        sample): actuator bias entries (row, column) [-k o, -k, -c] of each vertical segment,
+        the drum-end catenary segments' -k o, the weights; tendon armatures of the segments'
+        stretch and mass."""
+        n2 = 2 * self._n
         vt = self.vertical_length_table(l_v)
-        n = len(vt)
-        bias, lo = m.actuator_biasprm, int(self.vert_force[0])
-        vert_bias = vt[:, :3 * n2].reshape(n, n2, 3)
-        winding = self.winding_table(delta)
-        writes: list[tuple] = []
-        contiguous = np.array_equal(self.vert_force, np.arange(lo, lo + n2))
-        if contiguous and self.cat_drum_force.tolist() == [lo + n2, lo + n2 + 1]:
-            block = np.empty((n, n2 + 2, 3))
-            block[:, :n2] = vert_bias
-            block[:, n2:, 0] = winding
-            block[:, n2:, 1:] = bias[lo + n2:lo + n2 + 2, 1:3]
-            writes.append((bias, (slice(lo, lo + n2 + 2), slice(0, 3)), block))
-        else:
-            writes.append((bias, (_as_slice(self.vert_force), slice(0, 3)), vert_bias))
-            writes.append((bias, (self.cat_drum_force, 0), winding))
-        stretch, mass = self._vert
-        if isinstance(stretch, slice) and isinstance(mass, slice) and stretch.stop == mass.start:
-            writes.append((m.tendon_armature, slice(stretch.start, mass.stop),
-                           vt[:, 3 * n2:5 * n2]))
-        else:
-            writes.append((m.tendon_armature, stretch, vt[:, 3 * n2:4 * n2]))
-            writes.append((m.tendon_armature, mass, vt[:, 4 * n2:5 * n2]))
-        writes.append((bias, (_as_slice(self.vert_weight), 0), vt[:, 5 * n2:]))
-        return writes
+        rows = [(int(self.vert_force[j]), c) for j in range(n2) for c in range(3)]
+        rows += [(int(i), 0) for i in self.cat_drum_force]
+        rows += [(int(i), 0) for i in self.vert_weight]
+        bias_table = np.hstack([vt[:, :3 * n2], self.winding_table(delta), vt[:, 5 * n2:]])
+        tendons = np.concatenate([self.vert_stretch, self.vert_mass]).astype(np.int64)
+        return kernels.MovingRows(np.array(rows, dtype=np.int64), np.ascontiguousarray(bias_table),
+                                  tendons, np.ascontiguousarray(vt[:, 3 * n2:5 * n2]))
 
     def set_vertical_lengths(self, l_v: np.ndarray) -> None:
         """Vertical rope lengths (2,), m: segment stiffness, damping, mass and weight follow."""
@@ -662,12 +707,18 @@ class MujocoPlant:
         n = len(drum.theta_ref)
         self._faults = faults
         self._brakes = brakes
-        self._drum_ctrl = self.drum_control(drum.theta_ref, drum.omega_ref).tolist()
-        self._moving_writes = self.moving_tables(drum.vertical_length, drum.winding_offset)
         moving = np.ones(n, dtype=bool)
         moving[1:] = np.any(np.diff(drum.vertical_length, axis=0) != 0, axis=1) | \
             np.any(np.diff(drum.winding_offset, axis=0) != 0, axis=1)
-        self._moving = moving.tolist()            # Python bools: cheaper per-sample reads
+        # the rows written at every sample (kernels.apply_rows): the drum servo's reference,
+        # and the moving ropes' model values where they change
+        m = self.model
+        self._rows = (self._ctrl, int(self.drum_servo),
+                      self.drum_control(drum.theta_ref, drum.omega_ref),
+                      moving.astype(np.float64),
+                      m.actuator_biasprm, m.tendon_armature,
+                      self.moving_tables(drum.vertical_length, drum.winding_offset))
+        self._flags[fused.FLAG_APPLIED] = -1      # the sample whose rows open_sample wrote
         changed = np.ones(n, dtype=bool)
         changed[1:] = (np.any(np.diff(faults.efficiency, axis=0) != 0, axis=1) |
                        np.any(np.diff(faults.stuck, axis=0), axis=1))
@@ -690,10 +741,9 @@ class MujocoPlant:
             self.model.opt.timestep = self.period / self._steps[0]
 
     def apply(self, k: int) -> None:
-        self._ctrl[self.drum_servo] = self._drum_ctrl[k]
-        if self._moving[k]:
-            for array, index, table in self._moving_writes:
-                array[index] = table[k]
+        if self._flags.item(fused.FLAG_APPLIED) != k:     # not yet written by open_sample(k)
+            ctrl, servo, drum, moving, bias, armature, tables = self._rows
+            kernels.apply_rows(k, ctrl, servo, drum, moving, bias, armature, *tables)
         if self._loading[k]:
             self.set_payload(self._payload[k])
         if self._guide is not None:

@@ -69,7 +69,7 @@ import scipy.linalg
 from controllers.base import Measurements
 from twin.errors import BadInput, SimulationDiverged
 from twin.plant import rope
-from twin.plant.base import Equilibrium
+from twin.plant.base import Equilibrium, RecordsInPython
 from twin.plant.faults import FaultSchedule
 from twin.plant.mjcf import drum_servo_gains
 from twin.plant.params import PlantParams
@@ -436,7 +436,7 @@ def natural_frequencies_hz(p: PlantParams, segments: int | None = None) -> np.nd
     return np.sort(np.abs(s[s.imag > 1e-9])) / (2 * np.pi)
 
 
-class OdePlant:
+class OdePlant(RecordsInPython):
     """The ODE plant with the MuJoCo plant's interface (the ``twin.plant.base.Plant``
     protocol, as ``twin.plant.mujoco_plant.MujocoPlant``): solve and
     reset to the static equilibrium, ``measure()``, the ``set_*`` run-time updates, and

@@ -33,7 +33,6 @@ from twin.plant.profile import DrumSchedule, Event, Profile
 from twin.sim.rollout import FRAME_EVERY, Rollout
 
 BLOWUP_FACTOR = 1e3          # |tension| beyond this many static tensions counts as diverged
-ROW_FLUSH = 4096             # samples of appended rows between copies into the record
 
 
 def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -119,19 +118,36 @@ class SampledLoop:
         self.raw = np.zeros((n, 7, 2))        # Measurements rows, as the controller saw them
         self.q = np.zeros((n, 3))
         self.u = rec.current_cmd_a
-        # Current commands, positions and smallest element forces are appended per sample as
-        # the Python values they already are and copied into the arrays every ROW_FLUSH
-        # samples and by finish(): a numpy row write from a tuple cost ~2 us a sample (more
-        # inside the callback, after mj_step). The measurement rows are written as an array
-        # row: as lists they cost as much again in their conversion (nested lists: ~4 us a
-        # sample warm), and ~1.2 kB a sample of Python floats until flushed.
-        self.u_rows: list[tuple] = []
-        self.q_rows: list[tuple] = []
-        self.min_rows: list[float] = []
-        self.rows_done = 0           # samples whose appended rows are in the arrays
+        # A controller's telemetry_buffer (its telemetry_keys' values in one float array,
+        # refreshed in place by each step) is copied into one block per run by the plant's
+        # close_sample and split into the keys by finish(); otherwise each step's telemetry
+        # values are kept as a tuple (below).
+        widths = [a.shape[1] if a.ndim > 1 else 1 for a in rec.telemetry.values()]
+        buffer = getattr(controller, "telemetry_buffer", None)
+        self.telemetry_src: np.ndarray | None = None
+        if rec.telemetry and isinstance(buffer, np.ndarray) and buffer.dtype == np.float64 \
+                and buffer.shape == (sum(widths),):
+            self.telemetry_src = buffer
+        width = sum(widths) if self.telemetry_src is not None else 0
+        self.telemetry_block = np.full((n, width), math.nan)
+        self.no_telemetry_row = np.full(width, math.nan)
+        # the plant fills the measurement rows, smallest element forces, current commands,
+        # positions, frames and the telemetry block (MuJoCo: compiled, twin.plant.kernels)
+        plant.bind_records(self.raw, self.min_force, self.u, self.q, rec.frame_qpos,
+                           FRAME_EVERY, self.limit, self.telemetry_block)
+        if self.telemetry_src is None:
+            self.telemetry_src = self.no_telemetry_row
+        # A built-in controller's compiled form runs inside the plant's compiled sample (one
+        # call a sample: twin.plant.fused) where the sample needs nothing in Python: no sensor
+        # noise or quantization, no presensed measurement, no external currents.
+        self.fused = None
+        if controller is not None and not (self.noise or self.quantum):
+            fuse = getattr(plant, "fuse", None)
+            self.fused = fuse(controller, self.current_limit, self.telemetry_src) \
+                if fuse is not None else None
         # Telemetry rows are kept as the controller's own values (a tuple per sample) and
         # unpacked once in finish(): a numpy row write per key and sample cost ~0.35 us each.
-        keys = list(rec.telemetry)
+        keys = list(rec.telemetry) if not width else []
         self.telemetry_rows: list[tuple] = []
         self.telemetry_of = (operator.itemgetter(*keys) if len(keys) > 1 else
                              (lambda tel, key=keys[0]: (tel[key],)) if keys else None)
@@ -149,21 +165,35 @@ class SampledLoop:
     def sample(self, k: int) -> None:
         plant = self.plant
         y = self.presensed
+        fused = self.fused
+        if fused is not None and y is None and self.currents is None:
+            fn, P, D = fused
+            try:
+                status, plant.last_min_force = fn(k, P, D)
+            except Exception as e:              # noqa: BLE001  (raised in the controller)
+                raise ControllerFailed(k * self.period, f"step() raised "
+                                                        f"{type(e).__name__}: {e}") from e
+            if status:
+                self.fused_status(k, status)
+            plant.apply(k)                 # the schedules' rest (the rows are written)
+            self.k = k + 1
+            return
         if y is None:
             # the sensors as computed before the callback, with the model as it was: schedule
-            # changes (e.g. a transmission re-base) act from this sample on
-            y = plant.measure()
-            t0, t1 = y.tension_n.tolist()    # check(), inline: it runs at every sample
-            if not (abs(t0) < self.limit and abs(t1) < self.limit):
-                self.check(k, y)
+            # changes (e.g. a transmission re-base) act from this sample on. The plant records
+            # the measurement row and the smallest element force.
+            if not plant.open_sample(k):
+                self.check(k, plant.meas)
+            y = plant.meas
             if self.noise or self.quantum:
                 y = self.corrupt(y)
-        f_min = plant.min_segment_force()
-        # the measurement row as the controller is given it, recorded before it runs: a
-        # controller that edits its measurement in place changes neither the record nor the
-        # metrics
-        self.raw[k] = plant.measurement_rows if y is plant.meas else np.stack(
-            [getattr(y, f.name) for f in dataclasses.fields(y)])
+                self.raw[k] = self.rows_of(y)
+        else:
+            # the measurement row as the controller is given it, recorded before it runs: a
+            # controller that edits its measurement in place changes neither the record nor
+            # the metrics
+            self.raw[k] = self.rows_of(y)
+            self.min_force[k] = plant.min_segment_force()
         plant.apply(k)
         controller = self.controller
         external = self.currents is not None
@@ -185,18 +215,17 @@ class SampledLoop:
         try:
             a, b = u.tolist() if u.__class__ is np.ndarray else u
             ok = -lim <= a <= lim and -lim <= b <= lim
+            if ok:
+                a, b = float(a), float(b)
         except (TypeError, ValueError):
             ok = False
+        tel = self.no_telemetry_row if external else self.telemetry_src
         if ok:
-            plant.set_currents(u)
+            plant.close_sample(k, a, b, a, b, tel)
         else:
-            plant.set_currents(self.limited(k, u))       # refuses all but two finite numbers
+            ca, cb = self.limited(k, u).tolist()     # refuses all but two finite numbers
             a, b = np.asarray(u, dtype=float).tolist()
-        self.u_rows.append((a, b))           # as returned, before the clip
-        self.q_rows.append(plant.positions())
-        self.min_rows.append(f_min)
-        if len(self.q_rows) == ROW_FLUSH:
-            self.flush_rows()
+            plant.close_sample(k, a, b, ca, cb, tel)  # the commands recorded before the clip
         if self.telemetry_of is not None:
             if external:
                 self.telemetry_rows.append(self.no_telemetry)
@@ -205,9 +234,24 @@ class SampledLoop:
                     self.telemetry_rows.append(self.telemetry_of(controller.telemetry))
                 except Exception as e:         # noqa: BLE001  (the user's telemetry object)
                     raise ControllerFailed(k * self.period, self.telemetry_error(e)) from e
-        if k % FRAME_EVERY == 0:
-            self.rec.frame_qpos[k // FRAME_EVERY] = plant.coordinates()
         self.k = k + 1
+
+    def fused_status(self, k: int, status: int) -> None:
+        """A compiled sample that stopped short: 1, a tension beyond the limit (raised as
+        divergence); 2, currents that are not two numbers within the limit (clipped and
+        recorded as the Python sample does, or ControllerFailed)."""
+        plant = self.plant
+        if status == 1:
+            self.check(k, plant.meas)
+        u = self.controller.output
+        ca, cb = self.limited(k, u).tolist()
+        a, b = u.tolist()
+        plant.close_sample(k, a, b, ca, cb, self.telemetry_src)
+
+    @staticmethod
+    def rows_of(y: Measurements) -> np.ndarray:
+        """A measurement as its (7, 2) rows, field order."""
+        return np.stack([getattr(y, f.name) for f in dataclasses.fields(y)])
 
     @staticmethod
     def _first_misfit(j: int, shape: tuple, rows: list, b: int, nrows: int) -> int:
@@ -221,18 +265,6 @@ class SampledLoop:
             f"cannot be read ({type(e).__name__}: {e})"
         return (f"telemetry {what}: it must hold every key of telemetry_keys "
                 f"({', '.join(map(repr, self.rec.telemetry))}) after each step()")
-
-    def flush_rows(self) -> None:
-        """Copy the appended current-command, position and force rows into their arrays."""
-        a, n = self.rows_done, self.rows_done + len(self.q_rows)
-        if n > a:
-            self.u[a:n] = self.u_rows
-            self.q[a:n] = self.q_rows
-            self.min_force[a:n] = self.min_rows
-            self.u_rows.clear()
-            self.q_rows.clear()
-            self.min_rows.clear()
-            self.rows_done = n
 
     def limited(self, k: int, u: Any) -> np.ndarray:
         """Currents ``u`` of sample ``k`` that are not two numbers within the limit: clipped
@@ -290,7 +322,6 @@ class SampledLoop:
         counts in the run's ``wall_s``: the unpacking is the deferred part of the per-sample
         records (AFODST's telemetry: ~8 us a lab sample)."""
         t0 = time.perf_counter()
-        self.flush_rows()
         rec, n, raw = self.rec, self.k, self.raw
         a = self.unpacked
         rec.samples_done = n if self.valid_k is None else min(n, self.valid_k)
@@ -305,6 +336,13 @@ class SampledLoop:
         rec.drum_angle_rad[a:n] = self.q[a:n, 2]
         rec.motor_torque_n_m[a:n] = (self.plant.p.torque_constant_n_m_a *
                                      self.faults.efficiency[a:n] * raw[a:n, 6])
+        block = self.telemetry_block
+        if block.shape[1]:
+            col = 0
+            for arr in rec.telemetry.values():
+                w = arr.shape[1] if arr.ndim > 1 else 1
+                arr[a:n] = block[a:n, col:col + w] if arr.ndim > 1 else block[a:n, col]
+                col += w
         self.unpacked = n
         rows = self.telemetry_rows
         b, nrows = self.telemetry_unpacked, len(rows)
