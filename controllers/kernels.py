@@ -22,25 +22,16 @@ State and constants are flat float64 arrays; the index names below give their la
 
 from __future__ import annotations
 
+import importlib.util
 import math
 
-try:
-    import numba
-except ImportError:             # pragma: no cover  (numba is a dependency)
-    numba = None
-
-COMPILED = numba is not None
-
-
-def _jit(fn):
-    """numba's ``njit``, cached on disk (next to this file, or in the user's cache directory
-    where the package cannot be written; without either, compiled in each process)."""
-    if not COMPILED:
-        return fn
-    try:
-        return numba.njit(cache=True)(fn)
-    except RuntimeError:            # pragma: no cover  (no cache location: numba's message)
-        return numba.njit(fn)
+# Compiled on first need (``twin.plant.fused.warm_up``, which also holds the numba helper);
+# until then these are their Python source. controllers imports no twin module, so the
+# swap is done from there.
+COMPILED = importlib.util.find_spec("numba") is not None
+NAMES = ("_member3", "_allocation", "_observer", "_virtual_speeds", "_currents",
+         "afodst_step", "pid_step")           # callees first
+_PYTHON: dict = {}
 
 
 # ------------------------------------------------------------------ AFODST state layout
@@ -104,7 +95,6 @@ RULE_CODES = {"full": 0.0, "share": 1.0, "efficiency": 2.0}
 AFODST_TELEMETRY = 13
 
 
-@_jit
 def _member3(x, c):
     """allocation._memberships: the three Gaussian memberships of a normalized indicator."""
     two = c[C_TWO]
@@ -117,7 +107,6 @@ def _member3(x, c):
             math.exp(-0.5 * ((x - c3) / w) ** two))
 
 
-@_jit
 def _allocation(i1, i2, c):
     """allocation.allocation: the left EMA's share mu."""
     ref = c[C_INDREF]
@@ -145,7 +134,6 @@ def _allocation(i1, i2, c):
     return 1.0 if 1.0 < mu else mu
 
 
-@_jit
 def _observer(s, c, rows):
     """FaultObserver.update_of on rows 1 (angle), 2 (speed), 6 (current), 5 (EMA force)."""
     ts, a1, a2, d1, d2 = c[C_TS], c[C_A1], c[C_A2], c[C_D1], c[C_D2]
@@ -202,7 +190,6 @@ def _observer(s, c, rows):
             s[IND + i] -= ts * f2
 
 
-@_jit
 def _virtual_speeds(s, c, d_f, v0, v1, mu, p0, p1, health, weak):
     """DynamicSurface.virtual_speeds (the "follow" terms only with ``c[C_FOLLOW]``)."""
     f_ref, alpha1, sigma1, eta1 = c[C_FREF], c[C_ALPHA1], c[C_SIGMA1], c[C_ETA1]
@@ -247,7 +234,6 @@ def _virtual_speeds(s, c, d_f, v0, v1, mu, p0, p1, health, weak):
         s[Z3D + 1] = ((mu - 1.0) * x + common) / z
 
 
-@_jit
 def _currents(s, c, rows, fc0, fc1, out):
     """DynamicSurface.currents_of on rows 2 (speed) and 5 (EMA force), with the fault
     compensation (fc0, fc1)."""
@@ -299,7 +285,6 @@ def _currents(s, c, rows, fc0, fc1, out):
         out[i] = lim if lim < u else u
 
 
-@_jit
 def afodst_step(s, c, rows, out, tel):
     """AfodstControl.step_python: state ``s``, constants ``c``, the measurement ``rows``
     (7, 2; Measurements field order), currents into ``out`` (2,), the telemetry row ``tel``
@@ -367,7 +352,6 @@ def afodst_step(s, c, rows, out, tel):
 PID_STATE = 6      # int_tension, prev_error, prev_error set, d_filt, int_speed (2)
 
 
-@_jit
 def pid_step(s, c, rows, out):
     """PidControl.step_python: state ``s`` (PID_STATE,), constants ``c`` (PidControl._k),
     the measurement ``rows`` (7, 2), currents into ``out`` (2,)."""
@@ -393,7 +377,5 @@ def pid_step(s, c, rows, out):
 
 def python_forms() -> dict:
     """The functions as Python (their source, uncompiled), for tests."""
-    fns = {"afodst_step": afodst_step, "pid_step": pid_step, "_observer": _observer,
-           "_allocation": _allocation, "_member3": _member3,
-           "_virtual_speeds": _virtual_speeds, "_currents": _currents}
-    return {name: getattr(fn, "py_func", fn) for name, fn in fns.items()}
+    g = globals()
+    return {name: _PYTHON.get(name, g[name]) for name in NAMES}

@@ -17,9 +17,32 @@ from twin.plant import fused
 SCALE = np.array([[5.0], [1.0], [30.0], [1e-4], [1e-3], [50.0], [2.0]])
 
 
+@pytest.fixture(autouse=True)
+def compiled():
+    fused.warm_up()          # what a sampled run does first (numba, once per process)
+
+
 def test_numba_compiles_them():
     assert ck.COMPILED and fused.COMPILED
     assert make("afodst").compiled and make("pid").compiled
+    assert hasattr(ck.afodst_step, "py_func") and hasattr(fused.sample, "py_func")
+
+
+def test_numba_is_imported_only_when_a_run_needs_it(tmp_path):
+    """Importing twin, or a command that refuses its input, does not import numba (~0.8 s)."""
+    import subprocess
+    import sys
+    code = ("import sys, twin\n"
+            "from twin.io import cli\n"
+            "try:\n"
+            "    cli.main(['run', '--condition', '9'])\n"
+            "except SystemExit as e:\n"
+            "    assert e.code == 2\n"
+            "assert cli.main(['run', '--duration', '-1']) == 2\n"
+            "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=tmp_path, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def make(name, params=None, **kw):

@@ -9,15 +9,22 @@ import numpy as np
 import pytest
 
 import twin
-from twin.plant import kernels
+from controllers import kernels as ck
+from twin.plant import fused, kernels
 from twin.plant.mujoco_plant import MujocoPlant
 from twin.plant.params import PRESETS
 
 
+@pytest.fixture(autouse=True)
+def compiled():
+    fused.warm_up()          # what a sampled run does first (numba, once per process)
+
+
 def test_the_kernels_are_compiled():
-    """numba is a dependency: without it the same numbers come ~10 % slower."""
-    assert kernels.COMPILED
+    """numba is a dependency: without it the same numbers come ~10-40 % slower."""
+    assert kernels.COMPILED and fused.COMPILED
     assert all(hasattr(getattr(kernels, name), "py_func") for name in kernels.python_forms())
+    assert all(hasattr(getattr(ck, name), "py_func") for name in ck.python_forms())
 
 
 def _wild(rng, shape):
@@ -107,12 +114,15 @@ def test_the_sample_kernels_equal_their_python_source():
 
 def test_a_run_is_the_same_with_the_kernels_as_python(monkeypatch, lab):
     """A whole lab run (the moving drum, a fault, AFODST) gives bitwise the same record with
-    every kernel replaced by its Python source: what a platform without numba computes."""
+    every kernel, the plant's and the controller's, replaced by its Python source and no
+    one-call sample: what a platform without numba computes."""
     faults = [dataclasses.replace(f, start=0.1 + 0.05 * i, stop=0.3)
               for i, f in enumerate(twin.condition_faults(4))]
     want = twin.simulate(lab, "afodst", faults=faults, duration_s=0.4)
-    for name, fn in kernels.python_forms().items():
-        monkeypatch.setattr(kernels, name, fn)
+    for module in (kernels, ck):
+        for name, fn in module.python_forms().items():
+            monkeypatch.setattr(module, name, fn)
+    monkeypatch.setattr(fused, "COMPILED", False)
     got = twin.simulate(lab, "afodst", faults=faults, duration_s=0.4)
     for field in ("tension_n", "current_cmd_a", "skip_position_m", "drum_angle_rad",
                   "min_segment_tension_n", "frame_qpos", "carriage_m"):

@@ -26,6 +26,7 @@ from twin.io import outputs, viewer
 from twin.io.scenario import Scenario
 from twin.io.scenario import load as load_scenario
 from twin.io.scenario import resolve_path as scenario_path
+from twin.plant import fused
 from twin.plant.faults import ACTUATORS, KINDS
 from twin.plant.params import PRESETS, range_text, sources
 from twin.sim.runner import RunFields, check_run
@@ -1031,11 +1032,17 @@ def _mujoco_warning(message: str) -> None:
     print(f"hoist-twin: MuJoCo: {message.strip()}", file=sys.stderr)
 
 
+def _compiling_notice() -> None:
+    print("hoist-twin: compiling the twin's per-sample code (once per install, ~20 s)",
+          file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     # process-wide, so the command line's alone (a library user keeps MuJoCo's default);
     # forked workers inherit it
     mujoco.set_mju_user_warning(_mujoco_warning)
+    fused.NOTICE = _compiling_notice
     try:
         check_outputs(args)
         return COMMANDS[args.command](args)

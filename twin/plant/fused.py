@@ -12,6 +12,7 @@ array is C-contiguous and float64 or int64 (checked when the table is built).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -19,7 +20,7 @@ import numpy as np
 from controllers import kernels as ck
 from twin.plant import kernels as pk
 
-COMPILED = pk.COMPILED and ck.COMPILED
+COMPILED = pk.COMPILED and ck.COMPILED     # numba is installed
 KINDS = {"pid": 0, "afodst": 1}
 
 # address slots of the table (P) and its sizes (D)
@@ -29,66 +30,62 @@ KINDS = {"pid": 0, "afodst": 1}
  D_KIND, N_SIZES) = range(16)
 FLAG_EMA_OFFSET, FLAG_LIMIT, FLAG_CURRENT_LIMIT, FLAG_APPLIED = range(4)
 
-if COMPILED:
-    from numba import carray, types
-    from numba.extending import intrinsic
+# Set by warm_up (numba's carray and the two pointer casts), and the compiled sample.
+carray = _f64 = _i64 = None
+sample = None
 
-    @intrinsic
-    def _f64(typingctx, addr):
-        """The float64 pointer at address ``addr``."""
-        sig = types.CPointer(types.float64)(types.int64)
 
-        def codegen(context, builder, signature, args):
-            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-        return sig, codegen
+def _sample(k, P, D):
+    """One sample: returns (status, smallest element force); status 0 done, 1 a tension
+    beyond the limit (nothing after the measurement was run), 2 currents that are not two
+    numbers within the limit (the caller records the sample). Compiled by warm_up."""
+    n = D[D_N]
+    flags = carray(_f64(P[FLAGS]), 4)
+    buf = carray(_f64(P[BUF]), (7, 2))
+    ctrl = carray(_f64(P[CTRL]), D[D_NU])
+    ok, f = pk.open_sample(
+        k, carray(_f64(P[SD]), (2, 8)), carray(_f64(P[KC]), 4),
+        flags[FLAG_EMA_OFFSET] != 0.0, carray(_f64(P[SPRING]), 2),
+        carray(_f64(P[ACT]), 2), buf, carray(_f64(P[ROPE]), D[D_NROPE]), flags[FLAG_LIMIT],
+        carray(_f64(P[RAW]), (n, 7, 2)), carray(_f64(P[MINF]), n), ctrl, D[D_SERVO],
+        carray(_f64(P[DRUM]), n), carray(_f64(P[MOVING]), n),
+        carray(_f64(P[BIAS]), (D[D_NU], D[D_NBCOL])), carray(_f64(P[ARM]), D[D_NTEN]),
+        carray(_i64(P[BE]), (D[D_M], 2)), carray(_f64(P[BT]), (n, D[D_M])),
+        carray(_i64(P[AE]), D[D_A]), carray(_f64(P[AT]), (n, D[D_A])))
+    flags[FLAG_APPLIED] = k
+    if not ok:
+        return 1, f
+    s, c = carray(_f64(P[STATE]), D[D_NS]), carray(_f64(P[CONST]), D[D_NC])
+    out, tel = carray(_f64(P[OUT]), 2), carray(_f64(P[TEL]), D[D_W])
+    if D[D_KIND] == 0:
+        ck.pid_step(s, c, buf, out)
+    else:
+        ck.afodst_step(s, c, buf, out, tel)
+    a, b = out[0], out[1]
+    lim = flags[FLAG_CURRENT_LIMIT]
+    if not (-lim <= a <= lim and -lim <= b <= lim):
+        return 2, f
+    nq = D[D_NQ]
+    pk.close_sample(k, a, b, a, b, ctrl, carray(_i64(P[MOTOR]), 2),
+                    carray(_f64(P[QPOS]), nq), carray(_i64(P[QIDS]), 3),
+                    carray(_f64(P[U]), (n, 2)), carray(_f64(P[Q]), (n, 3)),
+                    carray(_f64(P[FRAMES]), (D[D_NF], nq)), D[D_EVERY], tel,
+                    carray(_f64(P[BLOCK]), (n, D[D_W])))
+    return 0, f
 
-    @intrinsic
-    def _i64(typingctx, addr):
-        """The int64 pointer at address ``addr``."""
-        sig = types.CPointer(types.int64)(types.int64)
 
-        def codegen(context, builder, signature, args):
-            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-        return sig, codegen
+def _pointer_casts(types, intrinsic):
+    """numba intrinsics: the float64 and int64 pointers at an int64 address."""
+    def cast(to):
+        @intrinsic
+        def as_pointer(typingctx, addr):
+            sig = types.CPointer(to)(types.int64)
 
-    @pk._jit
-    def sample(k, P, D):
-        """One sample: returns (status, smallest element force); status 0 done, 1 a tension
-        beyond the limit (nothing after the measurement was run), 2 currents that are not two
-        numbers within the limit (the caller records the sample)."""
-        n = D[D_N]
-        flags = carray(_f64(P[FLAGS]), 4)
-        buf = carray(_f64(P[BUF]), (7, 2))
-        ctrl = carray(_f64(P[CTRL]), D[D_NU])
-        ok, f = pk.open_sample(
-            k, carray(_f64(P[SD]), (2, 8)), carray(_f64(P[KC]), 4),
-            flags[FLAG_EMA_OFFSET] != 0.0, carray(_f64(P[SPRING]), 2),
-            carray(_f64(P[ACT]), 2), buf, carray(_f64(P[ROPE]), D[D_NROPE]), flags[FLAG_LIMIT],
-            carray(_f64(P[RAW]), (n, 7, 2)), carray(_f64(P[MINF]), n), ctrl, D[D_SERVO],
-            carray(_f64(P[DRUM]), n), carray(_f64(P[MOVING]), n),
-            carray(_f64(P[BIAS]), (D[D_NU], D[D_NBCOL])), carray(_f64(P[ARM]), D[D_NTEN]),
-            carray(_i64(P[BE]), (D[D_M], 2)), carray(_f64(P[BT]), (n, D[D_M])),
-            carray(_i64(P[AE]), D[D_A]), carray(_f64(P[AT]), (n, D[D_A])))
-        flags[FLAG_APPLIED] = k
-        if not ok:
-            return 1, f
-        s, c = carray(_f64(P[STATE]), D[D_NS]), carray(_f64(P[CONST]), D[D_NC])
-        out, tel = carray(_f64(P[OUT]), 2), carray(_f64(P[TEL]), D[D_W])
-        if D[D_KIND] == 0:
-            ck.pid_step(s, c, buf, out)
-        else:
-            ck.afodst_step(s, c, buf, out, tel)
-        a, b = out[0], out[1]
-        lim = flags[FLAG_CURRENT_LIMIT]
-        if not (-lim <= a <= lim and -lim <= b <= lim):
-            return 2, f
-        nq = D[D_NQ]
-        pk.close_sample(k, a, b, a, b, ctrl, carray(_i64(P[MOTOR]), 2),
-                        carray(_f64(P[QPOS]), nq), carray(_i64(P[QIDS]), 3),
-                        carray(_f64(P[U]), (n, 2)), carray(_f64(P[Q]), (n, 3)),
-                        carray(_f64(P[FRAMES]), (D[D_NF], nq)), D[D_EVERY], tel,
-                        carray(_f64(P[BLOCK]), (n, D[D_W])))
-        return 0, f
+            def codegen(context, builder, signature, args):
+                return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+            return sig, codegen
+        return as_pointer
+    return cast(types.float64), cast(types.int64)
 
 
 class Table:
@@ -116,11 +113,61 @@ class Table:
         """``(fn, P, D)``: ``fn(k, P, D) -> (status, smallest element force)`` runs sample
         ``k`` (numba's entry point for the compiled signature where it can be found: it skips
         the dispatcher's type resolution, ~1 us a call)."""
-        if not sample.signatures:
-            sample.compile((types.int64, types.int64[::1], types.int64[::1]))
+        warm_up()
         fn = sample
         try:
             fn = sample.overloads[sample.signatures[0]].entry_point
         except (AttributeError, KeyError, IndexError):   # pragma: no cover (another numba)
             pass
         return fn, self.P, self.D
+
+
+# Called (from a timer thread) when warm_up takes longer than WARM_NOTICE_S: the command line
+# sets it to a one-line note on stderr, since a fresh install's first run compiles for ~20 s.
+NOTICE: Callable[[], None] | None = None
+WARM_NOTICE_S = 2.0
+_warm = [False]
+_warm_lock = threading.Lock()
+
+
+def warm_up() -> None:
+    """Import numba, swap in the compiled kernels (``twin.plant.kernels``,
+    ``controllers.kernels``) and compile them for the types the plant and the controllers pass
+    (or load them from numba's disk cache: ~0.6 s, plus ~0.8 s to import numba), once per
+    process, without running them; :data:`NOTICE` is called if it takes longer than
+    WARM_NOTICE_S (a first compile: ~16-23 s). Without numba, nothing: the Python forms run."""
+    global carray, _f64, _i64, sample
+    if not COMPILED or _warm[0]:
+        return
+    with _warm_lock:
+        if _warm[0]:
+            return
+        timer = threading.Timer(WARM_NOTICE_S, NOTICE) if NOTICE is not None else None
+        if timer is not None:
+            timer.daemon = True
+            timer.start()
+        try:
+            import numba
+            from numba import types
+            from numba.extending import intrinsic
+
+            pk.compile_all(numba)
+            pk.jit_all(numba, vars(ck), ck.NAMES, ck._PYTHON)
+            carray = numba.carray
+            _f64, _i64 = _pointer_casts(types, intrinsic)
+            sample = pk.njit(numba, _sample)
+            f1, f2, f3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
+            i1, i2 = types.int64[::1], types.int64[:, ::1]
+            i, f, b = types.int64, types.float64, types.boolean
+            pk.measure.compile((f2, f1, b, f1, f1, f2))
+            pk.apply_rows.compile((i, f1, i, f1, f1, f2, f1, i2, f2, i1, f2))
+            pk.open_sample.compile((i, f2, f1, b, f1, f1, f2, f1, f, f3, f1, f1, i, f1, f1,
+                                    f2, f1, i2, f2, i1, f2))
+            pk.close_sample.compile((i, f, f, f, f, f1, i1, f1, i1, f2, f2, f2, i, f1, f2))
+            ck.pid_step.compile((f1, f1, f2, f1))
+            ck.afodst_step.compile((f1, f1, f2, f1, f1))
+            sample.compile((i, i1, i1))
+        finally:
+            if timer is not None:
+                timer.cancel()
+        _warm[0] = True

@@ -17,27 +17,34 @@ bit for bit). Without numba the same functions run as Python, with the same numb
 
 from __future__ import annotations
 
+import importlib.util
 from typing import NamedTuple
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:             # pragma: no cover  (numba is a dependency; a platform without
-    numba = None                # its wheels runs the same arithmetic in Python, slower)
+# numba is imported, and these functions compiled, only when a sampled run first needs them
+# (``twin.plant.fused.warm_up``): importing numba costs ~0.8 s, which a command that only checks
+# its input, or a process that never runs the MuJoCo plant, need not pay. Until then the
+# module's functions are their Python source, with the same numbers.
+COMPILED = importlib.util.find_spec("numba") is not None
+NAMES = ("apply_rows", "measure", "open_sample", "close_sample")   # callees first
 
-COMPILED = numba is not None
 
-
-def _jit(fn):
-    """numba's ``njit``, cached on disk (next to this file, or in the user's cache directory
-    where the package cannot be written; without either, compiled in each process)."""
-    if not COMPILED:
-        return fn
+def njit(numba, fn):
+    """numba's ``njit`` of ``fn``, cached on disk (next to its file, or in the user's cache
+    directory where the package cannot be written; without either, compiled per process)."""
     try:
         return numba.njit(cache=True)(fn)
     except RuntimeError:            # pragma: no cover  (no cache location: numba's message)
         return numba.njit(fn)
+
+
+def jit_all(numba, module_globals: dict, names: tuple[str, ...], python: dict) -> None:
+    """Replace the module's functions ``names`` by their numba dispatchers (``python`` keeps
+    the Python forms): a compiled caller then finds its callees compiled."""
+    for name in names:
+        python.setdefault(name, module_globals[name])
+        module_globals[name] = njit(numba, python[name])
 
 
 class MovingRows(NamedTuple):
@@ -51,7 +58,6 @@ class MovingRows(NamedTuple):
     armature_table: np.ndarray
 
 
-@_jit
 def apply_rows(k, ctrl, servo, drum, moving, bias, armature, bias_entries, bias_table,
                armature_entries, armature_table):
     """Sample ``k``'s drum servo reference ``drum[k]`` into ``ctrl[servo]`` and, where the
@@ -64,7 +70,6 @@ def apply_rows(k, ctrl, servo, drum, moving, bias, armature, bias_entries, bias_
             armature[armature_entries[j]] = armature_table[k, j]
 
 
-@_jit
 def measure(sd, kc, ema_offset, springlength, act, buf):
     """Fill ``buf`` (7, 2), ``Measurements`` field order, from the sensor rows ``sd`` (2, 8)
     of each side (link stretch, link rate, EMA stretch, EMA rate, rotor angle, rotor speed,
@@ -87,7 +92,6 @@ def measure(sd, kc, ema_offset, springlength, act, buf):
         buf[6, s] = act[s]
 
 
-@_jit
 def open_sample(k, sd, kc, ema_offset, springlength, act, buf, rope_force, limit, raw,
                 min_force, ctrl, servo, drum, moving, bias, armature, bias_entries,
                 bias_table, armature_entries, armature_table):
@@ -110,7 +114,6 @@ def open_sample(k, sd, kc, ema_offset, springlength, act, buf, rope_force, limit
     return ok, f
 
 
-@_jit
 def close_sample(k, a, b, ca, cb, ctrl, motor, qpos, q_ids, u, q, frames, frame_every,
                  telemetry, telemetry_block):
     """The sample's end: the currents ``ca``, ``cb`` (A, within the limit) into the motors'
@@ -133,8 +136,15 @@ def close_sample(k, a, b, ca, cb, ctrl, motor, qpos, q_ids, u, q, frames, frame_
             frames[row, i] = qpos[i]
 
 
+_PYTHON: dict = {}
+
+
+def compile_all(numba) -> None:
+    """Swap in the compiled forms (once; see ``twin.plant.fused.warm_up``)."""
+    jit_all(numba, globals(), NAMES, _PYTHON)
+
+
 def python_forms() -> dict:
     """The functions as Python (their source, uncompiled), for tests."""
-    return {name: getattr(fn, "py_func", fn) for name, fn in
-            (("apply_rows", apply_rows), ("measure", measure), ("open_sample", open_sample),
-             ("close_sample", close_sample))}
+    g = globals()
+    return {name: _PYTHON.get(name, g[name]) for name in NAMES}
