@@ -29,7 +29,7 @@ import math
 # until then these are their Python source. controllers imports no twin module, so the
 # swap is done from there.
 COMPILED = importlib.util.find_spec("numba") is not None
-NAMES = ("_member3", "_allocation", "_observer", "_virtual_speeds", "_currents",
+NAMES = ("_gauss5", "_member3", "_allocation", "_observer", "_virtual_speeds", "_currents",
          "afodst_step", "pid_step")           # callees first
 _PYTHON: dict = {}
 
@@ -95,6 +95,13 @@ RULE_CODES = {"full": 0.0, "share": 1.0, "efficiency": 2.0}
 AFODST_TELEMETRY = 13
 
 
+def _gauss5(xn, rk, c1, c2, c3, c4, c5, two):
+    """The five Gaussians exp(rk (xn - c_j)^2) of a normalized input (GaussianRBF)."""
+    return (math.exp(rk * (xn - c1) ** two), math.exp(rk * (xn - c2) ** two),
+            math.exp(rk * (xn - c3) ** two), math.exp(rk * (xn - c4) ** two),
+            math.exp(rk * (xn - c5) ** two))
+
+
 def _member3(x, c):
     """allocation._memberships: the three Gaussian memberships of a normalized indicator."""
     two = c[C_TWO]
@@ -155,12 +162,7 @@ def _observer(s, c, rows):
         e1, e2 = zh1 - z1, zh2 - z2
         chi1 = math.copysign(abs(e1) ** pw + t1, e1) if e1 != 0.0 else 0.0
         chi2 = math.copysign(abs(e2) ** pw + t2, e2) if e2 != 0.0 else 0.0
-        xn = z2 / rscale
-        r1 = math.exp(rk * (xn - c1) ** two)
-        r2 = math.exp(rk * (xn - c2) ** two)
-        r3 = math.exp(rk * (xn - c3) ** two)
-        r4 = math.exp(rk * (xn - c4) ** two)
-        r5 = math.exp(rk * (xn - c5) ** two)
+        r1, r2, r3, r4, r5 = _gauss5(z2 / rscale, rk, c1, c2, c3, c4, c5, two)
         j = PSI + 12 * i
         p0, p1, p2, p3, p4, p5 = s[j], s[j + 1], s[j + 2], s[j + 3], s[j + 4], s[j + 5]
         q0, q1, q2, q3, q4, q5 = (s[j + 6], s[j + 7], s[j + 8], s[j + 9], s[j + 10],
@@ -196,12 +198,8 @@ def _virtual_speeds(s, c, d_f, v0, v1, mu, p0, p1, health, weak):
     boundary, k, rho, z, two = c[C_BOUNDARY], c[C_K1], c[C_RHO1], c[C_Z], c[C_TWO]
     e1 = d_f - f_ref
     rscale, rk = c[C_R1S], c[C_R1K]
-    xn = e1 / rscale
-    r1 = math.exp(rk * (xn - c[C_R1C1]) ** two)
-    r2 = math.exp(rk * (xn - c[C_R1C2]) ** two)
-    r3 = math.exp(rk * (xn - c[C_R1C3]) ** two)
-    r4 = math.exp(rk * (xn - c[C_R1C4]) ** two)
-    r5 = math.exp(rk * (xn - c[C_R1C5]) ** two)
+    r1, r2, r3, r4, r5 = _gauss5(e1 / rscale, rk, c[C_R1C1], c[C_R1C2], c[C_R1C3], c[C_R1C4],
+                                 c[C_R1C5], two)
     q1, q2, q3, q4, q5 = s[PSI1], s[PSI1 + 1], s[PSI1 + 2], s[PSI1 + 3], s[PSI1 + 4]
     adapt = 0.0 + q1 * r1 + q2 * r2 + q3 * r3 + q4 * r4 + q5 * r5
     if boundary > 0:
@@ -255,12 +253,7 @@ def _currents(s, c, rows, fc0, fc1, out):
         e2c = lim_e if lim_e < e2c else e2c
         gam = 1.0 / (w * w - e2c * e2c)
         gp1 = gam + 1.0
-        xn = e2 / rscale
-        r1 = math.exp(rk * (xn - c1) ** two)
-        r2 = math.exp(rk * (xn - c2) ** two)
-        r3 = math.exp(rk * (xn - c3) ** two)
-        r4 = math.exp(rk * (xn - c4) ** two)
-        r5 = math.exp(rk * (xn - c5) ** two)
+        r1, r2, r3, r4, r5 = _gauss5(e2 / rscale, rk, c1, c2, c3, c4, c5, two)
         j = PSI2 + 5 * i
         p1, p2, p3, p4, p5 = s[j], s[j + 1], s[j + 2], s[j + 3], s[j + 4]
         adapt = 0.0 + p1 * r1 + p2 * r2 + p3 * r3 + p4 * r4 + p5 * r5
