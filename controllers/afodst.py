@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers import kernels
-from controllers.allocation import _AT_ZERO, _CENTRES, _MU_EQUAL, _RULES, SET_WIDTH, allocation
+from controllers.allocation import allocation
+from controllers.allocation import constants as allocation_constants
 from controllers.base import DesignModel, Measurements
 from controllers.dsc import DscGains, DynamicSurface
 from controllers.observer import FaultObserver, ObserverGains
@@ -108,22 +109,12 @@ class AfodstControl:
     def _kernel_constants(self) -> np.ndarray:
         """The constants of the compiled step, ``kernels.AFODST_CONSTANTS`` order: the same
         values the Python form unpacks."""
-        obs, dsc = self.observer, self.dsc
-        rscale, rk, centres = obs._rbf
-        r1s, r1k, r1c = dsc._rbf1
-        r2s, r2k, r2c = dsc._rbf2
-        k2 = dsc._k2
         rule, band, b1, a, ef = self._weight_constants
-        values = (obs.m.sample_period_s, *obs._k, *obs._kw, *obs._zoh, rscale, rk, *centres,
-                  obs.g.indicator_time_s, obs.g.indicator_deadband,
-                  *dsc._k1, r1s, r1k, *r1c, 1.0 if dsc.follow else 0.0,
-                  dsc.g.common_mode_rate,
-                  *k2[:10], *k2[11:], r2s, r2k, *r2c,
-                  self.g.indicator_ref, kernels.RULE_CODES[rule], band, b1, a, ef,
-                  *STEP1_GATE_EFFICIENCY,
-                  *(v for row in _RULES for v in row), *_CENTRES, SET_WIDTH, *_AT_ZERO,
-                  _MU_EQUAL, 2.0)
-        assert len(values) == len(kernels.AFODST_CONSTANTS)
+        values = (*self.observer.constants(), *self.dsc.constants(), self.g.indicator_ref,
+                  kernels.RULE_CODES[rule], band, b1, a, ef, *STEP1_GATE_EFFICIENCY,
+                  *allocation_constants(), 2.0)
+        if len(values) != len(kernels.AFODST_CONSTANTS):
+            raise RuntimeError("the compiled AFODST's constants do not match its layout")
         return np.array(values, dtype=float)
 
     @property

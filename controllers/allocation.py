@@ -85,3 +85,9 @@ def _infer(g1, g2) -> float:
 
 _C1, _C2, _C3 = _CENTRES
 _MU_EQUAL = _infer(_AT_ZERO, _AT_ZERO)
+
+
+def constants() -> tuple[float, ...]:
+    """The rule centres (row by row), the set centres and width, the memberships at 0 and mu
+    for equal indicators: the compiled form's tables (controllers/kernels.py)."""
+    return (*(v for row in _RULES for v in row), *_CENTRES, SET_WIDTH, *_AT_ZERO, _MU_EQUAL)

@@ -109,6 +109,16 @@ class DynamicSurface:
                     g.eta2, g.chi_a, g.chi_b, g.chi_c)
         self.reset()
 
+    def constants(self) -> tuple[float, ...]:
+        """The per-sample constants in the compiled form's order (``controllers.kernels``,
+        the DSC parts of AFODST_CONSTANTS; the boundary once): the values
+        :meth:`virtual_speeds` and :meth:`currents_of` unpack."""
+        r1s, r1k, r1c = self._rbf1
+        r2s, r2k, r2c = self._rbf2
+        k2 = self._k2
+        return (*self._k1, r1s, r1k, *r1c, 1.0 if self.follow else 0.0,
+                self.g.common_mode_rate, *k2[:10], *k2[11:], r2s, r2k, *r2c)
+
     def reset(self) -> None:
         self.psi1 = [0.0] * self.rbf1.size
         self.psi2 = [[0.0] * self.rbf2.size for _ in range(2)]

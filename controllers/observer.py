@@ -113,6 +113,13 @@ class FaultObserver:
         self._rbf = self.rbf.constants()
         self.reset()
 
+    def constants(self) -> tuple[float, ...]:
+        """The per-sample constants in the compiled form's order (``controllers.kernels``,
+        observer part of AFODST_CONSTANTS): the values :meth:`update_of` unpacks."""
+        rscale, rk, centres = self._rbf
+        return (self.m.sample_period_s, *self._k, *self._kw, *self._zoh, rscale, rk, *centres,
+                self.g.indicator_time_s, self.g.indicator_deadband)
+
     def reset(self) -> None:
         n = self.n_units
         self.zhat: list[list[float]] | None = None            # per EMA [angle, speed]

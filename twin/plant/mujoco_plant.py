@@ -493,7 +493,8 @@ class MujocoPlant:
         ``(fn, P, D)``, ``fn(k, P, D) -> (status, smallest element force)``; None where it
         does not apply (another controller, or numba missing)."""
         kind = getattr(controller, "fused_kind", lambda: None)()
-        if not fused.COMPILED or kind not in fused.KINDS or self._open is None:
+        if not fused.COMPILED or kind not in fused.KINDS or self._open is None or \
+                len(telemetry) != self._close[-1].shape[1]:
             return None
         sd, kc, buf, act, rope_force, limit, raw, min_force = self._open
         ctrl, servo, drum, moving, bias, armature, tables = self._rows
@@ -515,8 +516,6 @@ class MujocoPlant:
                  F.D_NQ: len(qpos), F.D_NF: len(frames), F.D_W: block.shape[1],
                  F.D_EVERY: every, F.D_SERVO: servo, F.D_NS: len(controller.state),
                  F.D_NC: len(controller.constants), F.D_KIND: F.KINDS[kind]}
-        if len(telemetry) != block.shape[1]:
-            return None
         self._table = fused.Table(arrays, sizes)
         return self._table.runner()
 
@@ -627,7 +626,7 @@ class MujocoPlant:
     def moving_tables(self, l_v: np.ndarray, delta: np.ndarray) -> kernels.MovingRows:
         """What :meth:`set_vertical_row` and :meth:`set_winding_row` write for vertical
         lengths ``l_v`` and wound extra rope ``delta`` (n, 2), as one table per model array
-        with the entries it writes (``kernels.write_moving_row`` copies row k at a moving
+        with the entries it writes (``kernels.apply_rows`` copies row k at a moving
         sample): actuator bias entries (row, column) [-k o, -k, -c] of each vertical segment,
         the drum-end catenary segments' -k o, the weights; tendon armatures of the segments'
         stretch and mass."""
