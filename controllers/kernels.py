@@ -34,6 +34,28 @@ NAMES = ("_gauss5", "_member3", "_allocation", "_observer", "_virtual_speeds", "
 _PYTHON: dict = {}
 
 
+def njit(numba, fn):
+    """numba's ``njit`` of ``fn``, cached on disk (next to its file, or in the user's cache
+    directory where the package cannot be written; without either, compiled per process)."""
+    try:
+        return numba.njit(cache=True)(fn)
+    except RuntimeError:            # pragma: no cover  (no cache location: numba's message)
+        return numba.njit(fn)
+
+
+def jit_all(numba, module_globals: dict, names: tuple[str, ...], python: dict) -> None:
+    """Replace the module's functions ``names`` by their numba dispatchers (``python`` keeps
+    the Python forms): a compiled caller then finds its callees compiled."""
+    for name in names:
+        python.setdefault(name, module_globals[name])
+        module_globals[name] = njit(numba, python[name])
+
+
+def compile_all(numba) -> None:
+    """Swap in the compiled forms (once; see ``twin.plant.fused.warm_up``)."""
+    jit_all(numba, globals(), NAMES, _PYTHON)
+
+
 # ------------------------------------------------------------------ AFODST state layout
 ZH = 0             # observer zhat[i][j] at ZH + 2 i + j (angle, speed)
 ZH_SET = 4         # 1 once zhat is initialised (first sample)

@@ -189,3 +189,24 @@ def test_non_finite_currents_from_the_compiled_sample_fail_as_from_python(lab):
             twin.simulate(lab, c, duration_s=0.05)
         msgs.append((e.value.time_s, str(e.value)))
     assert msgs[0] == msgs[1] and "non-finite left current" in msgs[0][1]
+
+
+def test_a_numba_that_cannot_compile_falls_back_to_python(tmp_path):
+    """If numba imports but cannot compile, one warning and the Python forms: the same run."""
+    import subprocess
+    import sys
+    code = ("import warnings, numba, numpy as np, twin\n"
+            "def broken(*a, **k):\n"
+            "    raise RuntimeError('no LLVM here')\n"
+            "numba.njit = broken\n"
+            "with warnings.catch_warnings(record=True) as w:\n"
+            "    warnings.simplefilter('always')\n"
+            "    r = twin.simulate(twin.preset('lab'), 'afodst', duration_s=0.1)\n"
+            "from twin.plant import fused\n"
+            "print(fused.COMPILED, sum('could not compile' in str(x.message) for x in w))\n"
+            "np.save('rms.npy', r.tension_n)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=tmp_path, check=True)
+    assert out.stdout.split() == ["False", "1"], out.stderr
+    want = twin.simulate(twin.preset("lab"), "afodst", duration_s=0.1)
+    assert np.array_equal(np.load(tmp_path / "rms.npy"), want.tension_n)

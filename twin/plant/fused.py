@@ -13,6 +13,7 @@ array is C-contiguous and float64 or int64 (checked when the table is built).
 from __future__ import annotations
 
 import threading
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -152,10 +153,10 @@ def warm_up() -> None:
             from numba.extending import intrinsic
 
             pk.compile_all(numba)
-            pk.jit_all(numba, vars(ck), ck.NAMES, ck._PYTHON)
+            ck.compile_all(numba)
             carray = numba.carray
             _f64, _i64 = _pointer_casts(types, intrinsic)
-            sample = pk.njit(numba, _sample)
+            sample = ck.njit(numba, _sample)
             f1, f2, f3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
             i1, i2 = types.int64[::1], types.int64[:, ::1]
             i, f, b = types.int64, types.float64, types.boolean
@@ -167,7 +168,22 @@ def warm_up() -> None:
             ck.pid_step.compile((f1, f1, f2, f1))
             ck.afodst_step.compile((f1, f1, f2, f1, f1))
             sample.compile((i, i1, i1))
+        except Exception as e:          # noqa: BLE001  (a numba that cannot compile here)
+            _fall_back(e)
         finally:
             if timer is not None:
                 timer.cancel()
         _warm[0] = True
+
+
+def _fall_back(error: Exception) -> None:
+    """numba imported but did not compile: the Python forms again (the same numbers,
+    slower), and one warning."""
+    global COMPILED
+    for module in (pk, ck):
+        for name, fn in module.python_forms().items():
+            setattr(module, name, fn)
+    COMPILED = False
+    warnings.warn(f"hoist-twin: numba could not compile the per-sample code ({error}); "
+                  "running it as Python (the same results, slower)", RuntimeWarning,
+                  stacklevel=3)

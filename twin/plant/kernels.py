@@ -22,29 +22,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controllers.kernels import jit_all
+
 # numba is imported, and these functions compiled, only when a sampled run first needs them
 # (``twin.plant.fused.warm_up``): importing numba costs ~0.8 s, which a command that only checks
 # its input, or a process that never runs the MuJoCo plant, need not pay. Until then the
 # module's functions are their Python source, with the same numbers.
 COMPILED = importlib.util.find_spec("numba") is not None
 NAMES = ("apply_rows", "measure", "open_sample", "close_sample")   # callees first
-
-
-def njit(numba, fn):
-    """numba's ``njit`` of ``fn``, cached on disk (next to its file, or in the user's cache
-    directory where the package cannot be written; without either, compiled per process)."""
-    try:
-        return numba.njit(cache=True)(fn)
-    except RuntimeError:            # pragma: no cover  (no cache location: numba's message)
-        return numba.njit(fn)
-
-
-def jit_all(numba, module_globals: dict, names: tuple[str, ...], python: dict) -> None:
-    """Replace the module's functions ``names`` by their numba dispatchers (``python`` keeps
-    the Python forms): a compiled caller then finds its callees compiled."""
-    for name in names:
-        python.setdefault(name, module_globals[name])
-        module_globals[name] = njit(numba, python[name])
 
 
 class MovingRows(NamedTuple):
