@@ -1042,7 +1042,7 @@ def main(argv: list[str] | None = None) -> int:
     # process-wide, so the command line's alone (a library user keeps MuJoCo's default);
     # forked workers inherit it
     mujoco.set_mju_user_warning(_mujoco_warning)
-    fused.NOTICE = _compiling_notice
+    fused.NOTICE = None if getattr(args, "quiet", False) else _compiling_notice
     try:
         check_outputs(args)
         return COMMANDS[args.command](args)
