@@ -261,27 +261,38 @@ def test_serve_web_binds_loopback_and_stops_on_ctrl_c(tmp_path):
            "XDG_DATA_HOME": str(tmp_path), "PYTHONFAULTHANDLER": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "twin", "run", "--controller", "none",
                              "--duration", "0.3", "--serve-web", "--port", str(port),
-                             "--web-port", str(web)], stdout=subprocess.PIPE,
+                             "--web-port", str(web)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, env=env, preexec_fn=_sigint_default)
+    lines: list[bytes] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
     try:
         deadline = time.monotonic() + 60
         while not (viewer.listening("127.0.0.1", port) and viewer.listening("127.0.0.1", web)):
-            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+            assert proc.poll() is None and time.monotonic() < deadline, b"".join(lines)
             time.sleep(0.2)
         assert _listening_addresses(port) == {"127.0.0.1"}
         assert _listening_addresses(web) == {"127.0.0.1"}
-        time.sleep(1.0)
+        # Ctrl-C once the run is over and the server is kept for the user (a Ctrl-C during
+        # the run is the run's own interruption, exit 130)
+        while not any(b"press Ctrl-C to stop" in line for line in list(lines)):
+            assert proc.poll() is None and time.monotonic() < deadline, b"".join(lines)
+            time.sleep(0.2)
     finally:
         proc.send_signal(signal.SIGINT)
         try:
-            _, err = proc.communicate(timeout=30)
+            proc.wait(timeout=30)
         except subprocess.TimeoutExpired:
             # SIGABRT makes faulthandler print every thread's stack: the failure says where
             proc.send_signal(signal.SIGABRT)
-            _, err = proc.communicate(timeout=30)
-            pytest.fail("no exit within 30 s of Ctrl-C; its threads:\n" + err.decode()[-6000:])
+            proc.wait(timeout=30)
+            reader.join(timeout=10)
+            pytest.fail("no exit within 30 s of Ctrl-C; its threads:\n" +
+                        b"".join(lines).decode()[-6000:])
+    reader.join(timeout=10)
+    err = b"".join(lines).decode()
     assert proc.returncode == 0, err
-    assert f"http://127.0.0.1:{web}?url=rerun%2Bhttp" in err.decode()
+    assert f"http://127.0.0.1:{web}?url=rerun%2Bhttp" in err
     assert not viewer.listening("127.0.0.1", port)         # the server went with it
 
 
