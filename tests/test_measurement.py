@@ -22,7 +22,7 @@ def compiled():
 
 def test_the_kernels_are_compiled():
     """numba is a dependency: without it the same numbers come ~10-40 % slower."""
-    assert kernels.COMPILED and fused.COMPILED
+    assert ck.COMPILED and fused.COMPILED
     assert all(hasattr(getattr(kernels, name), "py_func") for name in kernels.python_forms())
     assert all(hasattr(getattr(ck, name), "py_func") for name in ck.python_forms())
 

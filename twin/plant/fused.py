@@ -21,7 +21,7 @@ import numpy as np
 from controllers import kernels as ck
 from twin.plant import kernels as pk
 
-COMPILED = pk.COMPILED and ck.COMPILED     # numba is installed
+COMPILED = ck.COMPILED     # numba is installed (False after a failed compile: _fall_back)
 KINDS = {"pid": 0, "afodst": 1}
 
 # address slots of the table (P) and its sizes (D)

@@ -17,7 +17,6 @@ bit for bit). Without numba the same functions run as Python, with the same numb
 
 from __future__ import annotations
 
-import importlib.util
 from typing import NamedTuple
 
 import numpy as np
@@ -28,7 +27,6 @@ from controllers.kernels import jit_all
 # (``twin.plant.fused.warm_up``): importing numba costs ~0.8 s, which a command that only checks
 # its input, or a process that never runs the MuJoCo plant, need not pay. Until then the
 # module's functions are their Python source, with the same numbers.
-COMPILED = importlib.util.find_spec("numba") is not None
 NAMES = ("apply_rows", "measure", "open_sample", "close_sample")   # callees first
 
 

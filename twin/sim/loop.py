@@ -11,7 +11,6 @@ schedules, the sensor corruption, the divergence check and the records.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import gc
 import math
 import operator
@@ -187,12 +186,12 @@ class SampledLoop:
             y = plant.meas
             if self.noise or self.quantum:
                 y = self.corrupt(y)
-                self.raw[k] = self.rows_of(y)
+                self.raw[k] = Measurements.rows(y)
         else:
             # the measurement row as the controller is given it, recorded before it runs: a
             # controller that edits its measurement in place changes neither the record nor
             # the metrics
-            self.raw[k] = self.rows_of(y)
+            self.raw[k] = Measurements.rows(y)
             self.min_force[k] = plant.min_segment_force()
         plant.apply(k)
         controller = self.controller
@@ -247,11 +246,6 @@ class SampledLoop:
         ca, cb = self.limited(k, u).tolist()
         a, b = u.tolist()
         plant.close_sample(k, a, b, ca, cb, self.telemetry_src)
-
-    @staticmethod
-    def rows_of(y: Measurements) -> np.ndarray:
-        """A measurement as its (7, 2) rows, field order."""
-        return np.stack([getattr(y, f.name) for f in dataclasses.fields(y)])
 
     @staticmethod
     def _first_misfit(j: int, shape: tuple, rows: list, b: int, nrows: int) -> int:
