@@ -3,6 +3,8 @@ sample (twin/plant/fused.py) give bit for bit the numbers of the Python forms th
 on random measurements for every variant of the laws, and on whole runs."""
 
 import dataclasses as dc
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -30,8 +32,6 @@ def test_numba_compiles_them():
 
 def test_numba_is_imported_only_when_a_run_needs_it(tmp_path):
     """Importing twin, or a command that refuses its input, does not import numba (~0.8 s)."""
-    import subprocess
-    import sys
     code = ("import sys, twin\n"
             "from twin.io import cli\n"
             "try:\n"
@@ -40,9 +40,13 @@ def test_numba_is_imported_only_when_a_run_needs_it(tmp_path):
             "    assert e.code == 2\n"
             "assert cli.main(['run', '--duration', '-1']) == 2\n"
             "print('numba' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=tmp_path, check=True)
-    assert out.stdout.strip() == "False"
+    assert _fresh_python(code, tmp_path).stdout.strip() == "False"
+
+
+def _fresh_python(code: str, cwd) -> subprocess.CompletedProcess:
+    """``code`` run by a new interpreter (nothing compiled or imported yet) in ``cwd``."""
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=cwd, check=True)
 
 
 def make(name, params=None, **kw):
@@ -193,8 +197,6 @@ def test_non_finite_currents_from_the_compiled_sample_fail_as_from_python(lab):
 
 def test_a_numba_that_cannot_compile_falls_back_to_python(tmp_path):
     """If numba imports but cannot compile, one warning and the Python forms: the same run."""
-    import subprocess
-    import sys
     code = ("import warnings, numba, numpy as np, twin\n"
             "def broken(*a, **k):\n"
             "    raise RuntimeError('no LLVM here')\n"
@@ -205,8 +207,7 @@ def test_a_numba_that_cannot_compile_falls_back_to_python(tmp_path):
             "from twin.plant import fused\n"
             "print(fused.COMPILED, sum('could not compile' in str(x.message) for x in w))\n"
             "np.save('rms.npy', r.tension_n)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=tmp_path, check=True)
+    out = _fresh_python(code, tmp_path)
     assert out.stdout.split() == ["False", "1"], out.stderr
     want = twin.simulate(twin.preset("lab"), "afodst", duration_s=0.1)
     assert np.array_equal(np.load(tmp_path / "rms.npy"), want.tension_n)
