@@ -121,21 +121,18 @@ class SampledLoop:
         # refreshed in place by each step) is copied into one block per run by the plant's
         # close_sample and split into the keys by finish(); otherwise each step's telemetry
         # values are kept as a tuple (below).
-        widths = [a.shape[1] if a.ndim > 1 else 1 for a in rec.telemetry.values()]
+        width = sum(a.shape[1] if a.ndim > 1 else 1 for a in rec.telemetry.values())
         buffer = getattr(controller, "telemetry_buffer", None)
-        self.telemetry_src: np.ndarray | None = None
-        if rec.telemetry and isinstance(buffer, np.ndarray) and buffer.dtype == np.float64 \
-                and buffer.shape == (sum(widths),):
-            self.telemetry_src = buffer
-        width = sum(widths) if self.telemetry_src is not None else 0
+        if not (width and isinstance(buffer, np.ndarray) and buffer.dtype == np.float64
+                and buffer.shape == (width,)):
+            width = 0
         self.telemetry_block = np.full((n, width), math.nan)
         self.no_telemetry_row = np.full(width, math.nan)
+        self.telemetry_src = buffer if width else self.no_telemetry_row
         # the plant fills the measurement rows, smallest element forces, current commands,
         # positions, frames and the telemetry block (MuJoCo: compiled, twin.plant.kernels)
         plant.bind_records(self.raw, self.min_force, self.u, self.q, rec.frame_qpos,
                            FRAME_EVERY, self.limit, self.telemetry_block)
-        if self.telemetry_src is None:
-            self.telemetry_src = self.no_telemetry_row
         # A built-in controller's compiled form runs inside the plant's compiled sample (one
         # call a sample: twin.plant.fused) where the sample needs nothing in Python: no sensor
         # noise or quantization, no presensed measurement, no external currents.
@@ -222,9 +219,7 @@ class SampledLoop:
         if ok:
             plant.close_sample(k, a, b, a, b, tel)
         else:
-            ca, cb = self.limited(k, u).tolist()     # refuses all but two finite numbers
-            a, b = np.asarray(u, dtype=float).tolist()
-            plant.close_sample(k, a, b, ca, cb, tel)  # the commands recorded before the clip
+            self.close_limited(k, u, tel)
         if self.telemetry_of is not None:
             if external:
                 self.telemetry_rows.append(self.no_telemetry)
@@ -239,13 +234,16 @@ class SampledLoop:
         """A compiled sample that stopped short: 1, a tension beyond the limit (raised as
         divergence); 2, currents that are not two numbers within the limit (clipped and
         recorded as the Python sample does, or ControllerFailed)."""
-        plant = self.plant
         if status == 1:
-            self.check(k, plant.meas)
-        u = self.controller.output
-        ca, cb = self.limited(k, u).tolist()
-        a, b = u.tolist()
-        plant.close_sample(k, a, b, ca, cb, self.telemetry_src)
+            self.check(k, self.plant.meas)
+        self.close_limited(k, self.controller.output, self.telemetry_src)
+
+    def close_limited(self, k: int, u: Any, telemetry: np.ndarray) -> None:
+        """Sample ``k``'s end for currents ``u`` that are not two numbers within the limit:
+        clipped (or ControllerFailed, :meth:`limited`), recorded as returned."""
+        ca, cb = self.limited(k, u).tolist()     # refuses all but two finite numbers
+        a, b = np.asarray(u, dtype=float).tolist()
+        self.plant.close_sample(k, a, b, ca, cb, telemetry)  # commands recorded before the clip
 
     @staticmethod
     def _first_misfit(j: int, shape: tuple, rows: list, b: int, nrows: int) -> int:
