@@ -12,7 +12,6 @@ from typing import Protocol
 import numpy as np
 
 from controllers.base import Measurements
-from twin.plant import fused
 from twin.plant.faults import FaultSchedule
 from twin.plant.params import PlantParams
 from twin.plant.profile import DrumSchedule
@@ -111,7 +110,6 @@ class RecordsInPython:
     def bind_records(self, raw: np.ndarray, min_force: np.ndarray, u: np.ndarray,
                      q: np.ndarray, frames: np.ndarray, frame_every: int, limit: float,
                      telemetry: np.ndarray) -> None:
-        fused.warm_up()                      # the controllers' compiled steps (numba, once)
         self._records = (raw, min_force, u, q, frames, frame_every, limit, telemetry)
 
     def open_sample(self, k: int) -> bool:

@@ -479,7 +479,6 @@ class MujocoPlant:
         (see ``twin.plant.base.Plant``)."""
         if not self.has_rotors:
             raise ValueError("a sampled run needs the rotors free (BuildOptions)")
-        fused.warm_up()                  # compiled before the run (once per process)
         self._open = (self._sd, self._kc, self._buf, self._act, self._rope_force, limit, raw,
                       min_force)
         self._close = (self._ctrl, self.motor.astype(np.int64), self.data.qpos,

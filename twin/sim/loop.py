@@ -25,6 +25,7 @@ import numpy as np
 
 from controllers.base import Controller, Measurements
 from twin.errors import ControllerFailed, SimulationDiverged, SimulationFailed
+from twin.plant import fused
 from twin.plant.base import Plant
 from twin.plant.faults import Fault, FaultSchedule
 from twin.plant.mjcf import SIDES
@@ -130,7 +131,9 @@ class SampledLoop:
         self.no_telemetry_row = np.full(width, math.nan)
         self.telemetry_src = buffer if width else self.no_telemetry_row
         # the plant fills the measurement rows, smallest element forces, current commands,
-        # positions, frames and the telemetry block (MuJoCo: compiled, twin.plant.kernels)
+        # positions, frames and the telemetry block (MuJoCo: compiled, twin.plant.kernels);
+        # the kernels and the controllers' compiled steps are compiled first (once a process)
+        fused.warm_up()
         plant.bind_records(self.raw, self.min_force, self.u, self.q, rec.frame_qpos,
                            FRAME_EVERY, self.limit, self.telemetry_block)
         # A built-in controller's compiled form runs inside the plant's compiled sample (one
